@@ -1,0 +1,3 @@
+# Closure of the one-actuator hand's single synergy: 0 open, 1 closed (dimensionless).
+std_msgs/Header header
+float64 closure

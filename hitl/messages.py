@@ -1,0 +1,192 @@
+"""ROS 2 messages on the wire: CDR encoding via a rosbags type store, no ROS install needed.
+
+Standard types where they exist (geometry_msgs, sensor_msgs, std_msgs, rosgraph_msgs) and the
+toolkit's own ``hitl_msgs`` (``hitl/interfaces/hitl_msgs/msg/*.msg``, also shipped as a ROS 2
+interface package). A recording is a copy of these bytes.
+
+Every sample's sequence number and source id travel in the Zenoh attachment
+(:func:`encode_attachment`): 8 bytes little-endian unsigned sequence, then the UTF-8 source id.
+"""
+
+from __future__ import annotations
+
+import struct
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+HITL_MSGS_DIR = Path(str(resources.files("hitl") / "interfaces" / "hitl_msgs" / "msg"))
+
+_ATT = struct.Struct("<Q")
+
+
+@cache
+def typestore() -> Typestore:
+    """The ROS 2 (Humble) type store with ``hitl_msgs`` registered."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    types: dict[str, Any] = {}
+    for path in sorted(HITL_MSGS_DIR.glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(), f"hitl_msgs/msg/{path.stem}"))
+    store.register(types)
+    return store
+
+
+def msg_definition(msgtype: str) -> str:
+    """The ``ros2msg`` schema text of a type with its dependencies (MCAP convention)."""
+    return typestore().generate_msgdef(msgtype, ros_version=2)[0]
+
+
+def hitl_msg_files() -> dict[str, str]:
+    """``hitl_msgs`` type name -> .msg text."""
+    return {f"hitl_msgs/msg/{p.stem}": p.read_text() for p in sorted(HITL_MSGS_DIR.glob("*.msg"))}
+
+
+def encode(msg: Any) -> bytes:
+    """CDR-encode a message object of the type store."""
+    return bytes(typestore().serialize_cdr(msg, msg.__msgtype__))
+
+
+def decode(data: bytes | memoryview, msgtype: str) -> Any:
+    """CDR-decode; raises on malformed bytes (callers turn that into a rejection)."""
+    return typestore().deserialize_cdr(bytes(data), msgtype)
+
+
+def encode_attachment(seq: int, source: str) -> bytes:
+    return _ATT.pack(seq) + source.encode()
+
+
+def decode_attachment(data: bytes | None) -> tuple[int, str]:
+    """(sequence, source id); raises ValueError if absent or malformed."""
+    if data is None or len(data) < _ATT.size:
+        raise ValueError("missing or short attachment (sequence, source)")
+    (seq,) = _ATT.unpack_from(data)
+    return seq, bytes(data[_ATT.size :]).decode()
+
+
+# ---------------------------------------------------------------- constructors
+class _T:
+    """Lazy access to type-store classes by short name."""
+
+    def __getattr__(self, name: str) -> Any:
+        table = {
+            "Time": "builtin_interfaces/msg/Time",
+            "Header": "std_msgs/msg/Header",
+            "Point": "geometry_msgs/msg/Point",
+            "Quaternion": "geometry_msgs/msg/Quaternion",
+            "Vector3": "geometry_msgs/msg/Vector3",
+            "Pose": "geometry_msgs/msg/Pose",
+            "PoseStamped": "geometry_msgs/msg/PoseStamped",
+            "Twist": "geometry_msgs/msg/Twist",
+            "TwistStamped": "geometry_msgs/msg/TwistStamped",
+            "Wrench": "geometry_msgs/msg/Wrench",
+            "WrenchStamped": "geometry_msgs/msg/WrenchStamped",
+            "JointState": "sensor_msgs/msg/JointState",
+            "Clock": "rosgraph_msgs/msg/Clock",
+            "Stiffness": "hitl_msgs/msg/Stiffness",
+            "Mode": "hitl_msgs/msg/Mode",
+            "HandCommand": "hitl_msgs/msg/HandCommand",
+            "ClockAck": "hitl_msgs/msg/ClockAck",
+            "RobotStatus": "hitl_msgs/msg/RobotStatus",
+            "CenterOfPressure": "hitl_msgs/msg/CenterOfPressure",
+        }
+        cls = typestore().types[table[name]]
+        setattr(self, name, cls)
+        return cls
+
+
+T = _T()
+
+
+def stamp_to_time(t: float) -> Any:
+    """Seconds (float, >= 0) -> builtin_interfaces/Time."""
+    sec = int(np.floor(t))
+    nsec = int(round((t - sec) * 1e9))
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return T.Time(sec=sec, nanosec=nsec)
+
+
+def time_to_stamp(time: Any) -> float:
+    return float(time.sec) + float(time.nanosec) * 1e-9
+
+
+def header(t: float, frame_id: str) -> Any:
+    return T.Header(stamp=stamp_to_time(t), frame_id=frame_id)
+
+
+def pose_stamped(t: float, frame_id: str, p: np.ndarray, quat_xyzw: np.ndarray) -> Any:
+    return T.PoseStamped(
+        header=header(t, frame_id),
+        pose=T.Pose(
+            position=T.Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+            orientation=T.Quaternion(
+                x=float(quat_xyzw[0]),
+                y=float(quat_xyzw[1]),
+                z=float(quat_xyzw[2]),
+                w=float(quat_xyzw[3]),
+            ),
+        ),
+    )
+
+
+def _vec(v: np.ndarray) -> Any:
+    return T.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def twist_stamped(t: float, frame_id: str, lin: np.ndarray, ang: np.ndarray) -> Any:
+    return T.TwistStamped(
+        header=header(t, frame_id), twist=T.Twist(linear=_vec(lin), angular=_vec(ang))
+    )
+
+
+def wrench_stamped(t: float, frame_id: str, force: np.ndarray, torque: np.ndarray) -> Any:
+    return T.WrenchStamped(
+        header=header(t, frame_id), wrench=T.Wrench(force=_vec(force), torque=_vec(torque))
+    )
+
+
+def stiffness(t: float, frame_id: str, k: np.ndarray) -> Any:
+    return T.Stiffness(
+        header=header(t, frame_id), stiffness=np.asarray(k, dtype=np.float64).reshape(36).copy()
+    )
+
+
+def mode(t: float, mode_name: str, reason: str = "") -> Any:
+    return T.Mode(header=header(t, ""), mode=str(mode_name), reason=reason)
+
+
+def hand(t: float, closure: float) -> Any:
+    return T.HandCommand(header=header(t, ""), closure=float(closure))
+
+
+def clock(t: float) -> Any:
+    return T.Clock(clock=stamp_to_time(t))
+
+
+def clock_ack(t: float, source: str) -> Any:
+    return T.ClockAck(header=header(t, ""), source=source)
+
+
+def joint_state(
+    t: float, names: list[str], q: np.ndarray, v: np.ndarray, effort: np.ndarray
+) -> Any:
+    return T.JointState(
+        header=header(t, ""),
+        name=list(names),
+        position=np.asarray(q, dtype=np.float64).copy(),
+        velocity=np.asarray(v, dtype=np.float64).copy(),
+        effort=np.asarray(effort, dtype=np.float64).copy(),
+    )
+
+
+def vec3(v: Any) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], dtype=np.float64)
+
+
+def quat_xyzw(q: Any) -> np.ndarray:
+    return np.array([q.x, q.y, q.z, q.w], dtype=np.float64)

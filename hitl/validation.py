@@ -1,0 +1,243 @@
+"""The one validation layer between the bus and the robot.
+
+Every incoming sample goes through :class:`CommandIntake`: it decodes the CDR bytes, checks the
+attachment (sequence, source), the frame, finiteness, unit quaternions, symmetric positive
+definite stiffness, the operating area and value bounds, staleness and order. A sample that
+fails is rejected with a reason and counted; it never reaches the controller, and nothing here
+raises.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hitl import messages as m
+from hitl.commands import (
+    BaseWrenchCommand,
+    Command,
+    HandCommand,
+    Mode,
+    ModeCommand,
+    PoseCommand,
+    RejectionCounter,
+    StiffnessCommand,
+    TwistCommand,
+)
+
+QUAT_TOL = 1e-5
+"""|‖q‖ − 1| allowed for a unit quaternion."""
+
+
+class Rejected(Exception):
+    """A command failed validation; ``reason`` is a short machine-readable tag."""
+
+    def __init__(self, reason: str, detail: str = "") -> None:
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+        self.detail = detail
+
+
+@dataclass(frozen=True, slots=True)
+class IntakeLimits:
+    """Bounds applied at the bus boundary (world frame, SI units).
+
+    area_min/area_max: the operating area for EE targets (m, world); the base moves, so this is
+    the room the robot may work in, not the arm's reach. max_base_force: N (each of x, y);
+    max_base_torque: N m; max_twist: m/s and rad/s; max_stiffness_entry: N/m (a sanity bound
+    far above the clipping bounds, against absurd inputs); stale_after: s of the robot's clock
+    (None: no staleness check).
+    """
+
+    area_min: tuple[float, float, float] = (-20.0, -20.0, 0.0)
+    area_max: tuple[float, float, float] = (20.0, 20.0, 2.0)
+    max_base_force: float = 1000.0
+    max_base_torque: float = 300.0
+    max_twist_linear: float = 2.0
+    max_twist_angular: float = 4.0
+    max_stiffness_entry: float = 1e6
+    stale_after: float | None = None
+
+
+def _finite(*arrays: np.ndarray | float) -> None:
+    for a in arrays:
+        if not np.all(np.isfinite(a)):
+            raise Rejected("non_finite", "NaN or Inf in message")
+
+
+def _frame(msg_frame: str, expected: str) -> None:
+    if msg_frame != expected:
+        raise Rejected("wrong_frame", f"frame_id {msg_frame!r}, expected {expected!r}")
+
+
+def check_stiffness(k: np.ndarray) -> np.ndarray:
+    """Validate a 6x6 stiffness: finite, symmetric, positive definite. Returns it symmetrized."""
+    k = np.asarray(k, dtype=np.float64)
+    if k.shape != (6, 6):
+        try:
+            k = k.reshape(6, 6)
+        except ValueError:
+            raise Rejected("bad_shape", f"stiffness has {k.size} values, expected 36") from None
+    _finite(k)
+    scale = max(1.0, float(np.max(np.abs(k))))
+    if np.max(np.abs(k - k.T)) > 1e-9 * scale:
+        raise Rejected("not_symmetric", "stiffness K != K^T")
+    ksym = 0.5 * (k + k.T)
+    if np.linalg.eigvalsh(ksym)[0] <= 0.0:
+        raise Rejected("not_positive_definite", "stiffness has an eigenvalue <= 0")
+    return ksym
+
+
+def check_quaternion(q: np.ndarray) -> np.ndarray:
+    _finite(q)
+    n = float(np.linalg.norm(q))
+    if abs(n - 1.0) > QUAT_TOL:
+        raise Rejected("non_unit_quaternion", f"|q| = {n:.6g}")
+    return q
+
+
+@dataclass(slots=True)
+class CommandIntake:
+    """Decode and validate ``cmd`` samples; count rejections per reason.
+
+    ``clock`` returns the robot's time (s); stamps are compared with it when ``stale_after``
+    is set.
+    """
+
+    limits: IntakeLimits = field(default_factory=IntakeLimits)
+    clock: Callable[[], float] | None = None
+    rejected: RejectionCounter = field(default_factory=RejectionCounter)
+    accepted: int = 0
+    last_error: str = ""
+    _last_seq: dict[tuple[str, str], int] = field(default_factory=dict)
+
+    def accept(self, stream: str, payload: bytes, attachment: bytes | None) -> Command | None:
+        """The validated command, or None (rejected and counted). Never raises."""
+        try:
+            seq, source = m.decode_attachment(attachment)
+        except Exception as exc:  # noqa: BLE001 - any malformed attachment is a rejection
+            return self._reject(Rejected("no_attachment", str(exc)))
+        try:
+            parser = _PARSERS.get(stream)
+            if parser is None:
+                raise Rejected("unknown_stream", stream)
+            msgtype, fn = parser
+            try:
+                msg = m.decode(payload, msgtype)
+            except Exception as exc:  # noqa: BLE001
+                raise Rejected("decode", f"{msgtype}: {exc}") from None
+            command = fn(msg, self.limits)
+            self._check_order(stream, source, seq)
+            self._check_stale(command)
+        except Rejected as r:
+            return self._reject(r)
+        except Exception as exc:  # noqa: BLE001 - defensive: never crash the robot loop
+            return self._reject(Rejected("invalid", repr(exc)))
+        self._last_seq[(stream, source)] = seq
+        self.accepted += 1
+        return command
+
+    def _check_order(self, stream: str, source: str, seq: int) -> None:
+        last = self._last_seq.get((stream, source))
+        if last is not None and seq <= last:
+            raise Rejected("out_of_order", f"{stream} from {source}: seq {seq} <= {last}")
+
+    def _check_stale(self, command: Command) -> None:
+        if self.limits.stale_after is None or self.clock is None:
+            return
+        age = self.clock() - command.stamp
+        if age > self.limits.stale_after:
+            raise Rejected("stale", f"{age * 1e3:.0f} ms old")
+
+    def _reject(self, r: Rejected) -> None:
+        self.rejected.add(r.reason)
+        self.last_error = str(r)
+        return None
+
+
+# ------------------------------------------------------------------ per-type parsers
+def _pose(msg: Any, lim: IntakeLimits) -> PoseCommand:
+    _frame(msg.header.frame_id, "world")
+    p = m.vec3(msg.pose.position)
+    q = m.quat_xyzw(msg.pose.orientation)
+    _finite(p, q)
+    check_quaternion(q)
+    if np.any(p < np.asarray(lim.area_min)) or np.any(p > np.asarray(lim.area_max)):
+        raise Rejected("out_of_area", f"target {np.round(p, 3).tolist()} outside operating area")
+    return PoseCommand(p, q, m.time_to_stamp(msg.header.stamp))
+
+
+def _twist(msg: Any, lim: IntakeLimits) -> TwistCommand:
+    _frame(msg.header.frame_id, "world")
+    lin, ang = m.vec3(msg.twist.linear), m.vec3(msg.twist.angular)
+    _finite(lin, ang)
+    if np.linalg.norm(lin) > lim.max_twist_linear or np.linalg.norm(ang) > lim.max_twist_angular:
+        raise Rejected("out_of_bounds", "twist beyond limits")
+    return TwistCommand(lin, ang, m.time_to_stamp(msg.header.stamp))
+
+
+def _stiffness(msg: Any, lim: IntakeLimits) -> StiffnessCommand:
+    _frame(msg.header.frame_id, "world")
+    k = np.asarray(msg.stiffness, dtype=np.float64)
+    k = check_stiffness(k)
+    if np.max(np.abs(k)) > lim.max_stiffness_entry:
+        raise Rejected("out_of_bounds", "stiffness entry beyond sanity bound")
+    return StiffnessCommand(k, m.time_to_stamp(msg.header.stamp))
+
+
+def _base_wrench(msg: Any, lim: IntakeLimits) -> BaseWrenchCommand:
+    _frame(msg.header.frame_id, "base")
+    f, tq = m.vec3(msg.wrench.force), m.vec3(msg.wrench.torque)
+    _finite(f, tq)
+    if np.max(np.abs(f[:2])) > lim.max_base_force or abs(tq[2]) > lim.max_base_torque:
+        raise Rejected("out_of_bounds", "base wrench beyond limits")
+    return BaseWrenchCommand(f[:2].copy(), float(tq[2]), m.time_to_stamp(msg.header.stamp))
+
+
+def _hand(msg: Any, lim: IntakeLimits) -> HandCommand:
+    c = float(msg.closure)
+    _finite(c)
+    if not 0.0 <= c <= 1.0:
+        raise Rejected("out_of_bounds", f"hand closure {c} outside [0, 1]")
+    return HandCommand(c, m.time_to_stamp(msg.header.stamp))
+
+
+def _mode(msg: Any, lim: IntakeLimits) -> ModeCommand:
+    try:
+        mode = Mode(msg.mode)
+    except ValueError:
+        raise Rejected("unknown_mode", repr(msg.mode)) from None
+    return ModeCommand(mode, msg.reason, m.time_to_stamp(msg.header.stamp))
+
+
+_PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
+    "pose": ("geometry_msgs/msg/PoseStamped", _pose),
+    "twist": ("geometry_msgs/msg/TwistStamped", _twist),
+    "stiffness": ("hitl_msgs/msg/Stiffness", _stiffness),
+    "base_wrench": ("geometry_msgs/msg/WrenchStamped", _base_wrench),
+    "hand": ("hitl_msgs/msg/HandCommand", _hand),
+    "mode": ("hitl_msgs/msg/Mode", _mode),
+}
+
+
+def encode_command(command: Command) -> tuple[str, Any]:
+    """(stream, message object) for a command — the operator side's inverse of ``accept``."""
+    if isinstance(command, PoseCommand):
+        return "pose", m.pose_stamped(command.stamp, "world", command.position, command.quaternion)
+    if isinstance(command, TwistCommand):
+        return "twist", m.twist_stamped(command.stamp, "world", command.linear, command.angular)
+    if isinstance(command, StiffnessCommand):
+        return "stiffness", m.stiffness(command.stamp, "world", command.stiffness)
+    if isinstance(command, BaseWrenchCommand):
+        f = np.array([command.force[0], command.force[1], 0.0])
+        return "base_wrench", m.wrench_stamped(
+            command.stamp, "base", f, np.array([0.0, 0.0, command.torque_z])
+        )
+    if isinstance(command, HandCommand):
+        return "hand", m.hand(command.stamp, command.closure)
+    if isinstance(command, ModeCommand):
+        return "mode", m.mode(command.stamp, command.mode.value, command.reason)
+    raise TypeError(f"not a command: {command!r}")

@@ -1,0 +1,1 @@
+"""Controllers of the robot side: NumPy in, NumPy out; no middleware, no simulator."""

@@ -1,0 +1,228 @@
+"""Compiled (numba) kernels of the 1 kHz control law.
+
+The equations are those of :mod:`robot_side.controllers.whole_body_impedance` (thesis Eqs.
+2.18–2.21, 3.8); this module only evaluates them without Python's per-call overhead. Every
+kernel has a NumPy twin in the tests (``tests/test_controller_kernels.py``) that checks it.
+Compiled functions are cached on disk (``cache=True``), so only the first process compiles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_CACHE = True
+
+
+@njit(cache=_CACHE, fastmath=False)
+def log3(R: np.ndarray) -> np.ndarray:
+    """SO(3) logarithm: the rotation vector w (rad) with exp([w]x) = R. Robust near 0 and π."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    c = 0.5 * (tr - 1.0)
+    c = min(1.0, max(-1.0, c))
+    theta = math.acos(c)
+    w = np.empty(3)
+    vx = R[2, 1] - R[1, 2]
+    vy = R[0, 2] - R[2, 0]
+    vz = R[1, 0] - R[0, 1]
+    if theta < 1e-6:
+        f = 0.5 * (1.0 + theta * theta / 6.0)
+        w[0], w[1], w[2] = f * vx, f * vy, f * vz
+        return w
+    if theta < math.pi - 1e-4:
+        f = theta / (2.0 * math.sin(theta))
+        w[0], w[1], w[2] = f * vx, f * vy, f * vz
+        return w
+    # near π: axis from the symmetric part, sign from the skew part
+    B = (R + R.T) * 0.5 - c * np.eye(3)
+    k = 0
+    if B[1, 1] > B[k, k]:
+        k = 1
+    if B[2, 2] > B[k, k]:
+        k = 2
+    axis = B[:, k] / math.sqrt(max(B[k, k], 1e-300))
+    s = axis[0] * vx + axis[1] * vy + axis[2] * vz
+    if s < 0.0:
+        axis = -axis
+    n = math.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
+    for i in range(3):
+        w[i] = theta * axis[i] / n
+    return w
+
+
+@njit(cache=_CACHE)
+def whole_body_torque(
+    mobile: bool,
+    M: np.ndarray,
+    C: np.ndarray,
+    g: np.ndarray,
+    J: np.ndarray,
+    dJ: np.ndarray,
+    ee_pos: np.ndarray,
+    ee_rot: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    p_d: np.ndarray,
+    R_d: np.ndarray,
+    v_d: np.ndarray,
+    a_d: np.ndarray,
+    has_ff: bool,
+    K: np.ndarray,
+    D: np.ndarray,
+    q_null: np.ndarray,
+    k_null: float,
+    m_adm: np.ndarray,
+    d_adm: np.ndarray,
+    lam2: float,
+    out_tau: np.ndarray,
+    out_F: np.ndarray,
+    out_A: np.ndarray,
+) -> None:
+    """τ = g + Jᵀ(Λẍ_d + μẋ_d − KΔx − DΔẋ) + N τ_0 (2.19–2.21) on the decoupled dynamics (2.18).
+
+    mobile: J = J_w (6x10), M = blockdiag(M_adm, M_r), C = blockdiag(D_adm, C_r); else J = J_r
+    (6x7), M = M_r. Writes out_tau (10,) = (τ_base (world x, y, yaw) or 0, τ_arm incl. gravity),
+    out_F (6,) the Cartesian wrench F − Λ J M⁻¹ τ_0 that τ applies through Jᵀ (so that
+    τ = g + Jᵀ out_F + τ_0 and the base block is exactly J_mᵀ out_F), out_A (6x6) = J M⁻¹ Jᵀ.
+    """
+    Mr_inv = np.linalg.inv(M[3:, 3:].copy())
+    n = 10 if mobile else 7
+    off = 3 if mobile else 0
+    Minv = np.zeros((n, n))
+    Jm = np.empty((6, n))
+    vv = np.empty(n)
+    Minv[off:, off:] = Mr_inv
+    Jm[:, :] = J[:, 3 - off :]
+    vv[:] = v[3 - off :]
+    if mobile:
+        for i in range(3):
+            Minv[i, i] = 1.0 / m_adm[i]
+    JMinv = Jm @ Minv
+    A = JMinv @ Jm.T
+    for i in range(6):
+        for j in range(6):
+            out_A[i, j] = 0.5 * (A[i, j] + A[j, i])
+    # damped inverse Λ = (A² + λ² I)⁻¹ A
+    B = out_A @ out_A
+    for i in range(6):
+        B[i, i] += lam2
+    Lam = np.linalg.solve(B, out_A)
+
+    dx = np.empty(6)
+    for i in range(3):
+        dx[i] = ee_pos[i] - p_d[i]
+    dx[3:] = log3(ee_rot @ R_d.T)
+    xdot = Jm @ vv
+    if has_ff:
+        xdot = xdot - v_d
+    F = -(K @ dx) - D @ xdot
+    if has_ff:
+        jbar_vd = Minv @ (Jm.T @ (Lam @ v_d))
+        cj = np.empty(n)
+        if mobile:
+            for i in range(3):
+                cj[i] = d_adm[i] * jbar_vd[i]
+            cj[3:] = C[3:, 3:] @ jbar_vd[3:]
+        else:
+            cj[:] = C[3:, 3:] @ jbar_vd
+        dJm = np.empty((6, n))
+        dJm[:, :] = dJ[:, 3 - off :]
+        F = F + Lam @ (a_d + JMinv @ cj - dJm @ jbar_vd)
+    tau0 = np.zeros(n)
+    for i in range(7):
+        kn = k_null
+        dn = 2.0 * math.sqrt(kn * M[3 + i, 3 + i])
+        tau0[off + i] = -dn * v[3 + i] - kn * (q[3 + i] - q_null[i])
+    proj = Lam @ (JMinv @ tau0)
+    out_F[:] = F - proj
+    tau = Jm.T @ out_F + tau0
+    if mobile:
+        for i in range(3):
+            out_tau[i] = tau[i]
+        for i in range(7):
+            out_tau[3 + i] = tau[3 + i] + g[3 + i]
+    else:
+        for i in range(3):
+            out_tau[i] = 0.0
+        for i in range(7):
+            out_tau[3 + i] = tau[i] + g[3 + i]
+
+
+@njit(cache=_CACHE)
+def damping_from(A: np.ndarray, k_sqrt: np.ndarray, zeta: float, lam2: float) -> np.ndarray:
+    """D = ζ (Λ* K* + K* Λ*) (Eq. 3.8), Λ* = U diag(√(s/(s²+λ²))) Uᵀ from A = J M⁻¹ Jᵀ."""
+    s, U = np.linalg.eigh(A)
+    d = np.empty(6)
+    for i in range(6):
+        si = max(s[i], 0.0)
+        d[i] = math.sqrt(si / (si * si + lam2))
+    lam_sqrt = (U * d) @ U.T
+    return zeta * (lam_sqrt @ k_sqrt + k_sqrt @ lam_sqrt)
+
+
+@njit(cache=_CACHE)
+def saturate(
+    tau: np.ndarray, tau_prev: np.ndarray, tau_max: np.ndarray, step: float, out: np.ndarray
+) -> bool:
+    """Torque-rate then torque saturation: |τ − τ_prev| ≤ step, |τ| ≤ τ_max.
+
+    A non-finite τ is replaced by τ_prev (holding the last torque). Returns whether anything
+    was limited. ``out`` may alias ``tau_prev``.
+    """
+    n = tau.shape[0]
+    finite = True
+    for i in range(n):
+        if not math.isfinite(tau[i]):
+            finite = False
+    limited = not finite
+    for i in range(n):
+        x = tau[i] if finite else tau_prev[i]
+        lo = tau_prev[i] - step
+        hi = tau_prev[i] + step
+        y = min(max(x, lo), hi)
+        y = min(max(y, -tau_max[i]), tau_max[i])
+        if y != x:
+            limited = True
+        out[i] = y
+    return limited
+
+
+@njit(cache=_CACHE)
+def exp3(w: np.ndarray) -> np.ndarray:
+    """SO(3) exponential (Rodrigues)."""
+    th = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    R = np.eye(3)
+    if th < 1e-12:
+        return R
+    k = w / th
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return R + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
+
+
+@njit(cache=_CACHE)
+def advance_equilibrium(
+    p_d: np.ndarray,
+    R_d: np.ndarray,
+    p_t: np.ndarray,
+    R_t: np.ndarray,
+    a: float,
+    vmax: float,
+    wmax: float,
+) -> None:
+    """Move (p_d, R_d) toward (p_t, R_t) in place: a first-order step of gain ``a`` whose
+    length is bounded by vmax (m) and wmax (rad) per tick."""
+    dp = (p_t - p_d) * a
+    n = math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2)
+    if n > vmax:
+        dp *= vmax / n
+    for i in range(3):
+        p_d[i] += dp[i]
+    w = log3(R_t @ R_d.T) * a
+    n = math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2)
+    if n > 1e-15:
+        if n > wmax:
+            w *= wmax / n
+        R = exp3(w) @ R_d
+        R_d[:, :] = R

@@ -1,0 +1,268 @@
+"""Whole-body Cartesian impedance control of a mobile manipulator (thesis §2.3, Eqs. 2.17–2.24).
+
+Joint order: q = (q_v, q_r) with the base's virtual joints q_v = (x, y, yaw) first (world
+frame) and the 7 arm joints q_r. The EE task x_w is in the world frame: position (m) and
+orientation on SO(3); stiffness K, damping D and every task quantity are world-frame.
+
+Per 1 kHz tick (:meth:`WholeBodyImpedance.compute`):
+
+* decoupled dynamics (2.18): M = blockdiag(M_adm, M_r), velocity-term matrix
+  C = blockdiag(D_adm, C_r) (the base's admittance damping takes the place of its Coriolis
+  block in 2.18), gravity g = (0, g_r);
+* J = J_w = (J_m, W J_r) (2.24), taken directly from the full Pinocchio model (see
+  ``robot_side.model``); with the base locked or decoupled, J = J_r and M = M_r;
+* Λ = (J M⁻¹ Jᵀ)⁻¹, damped near singularities; J̄ = M⁻¹ Jᵀ Λ (the dynamically consistent
+  inverse replacing 2.7–2.8's J⁻¹, J being 6x10); μ = Λ (J M⁻¹ C − J̇) J̄;
+* τ_imp = g + Jᵀ (Λ ẍ_d + μ ẋ_d − K Δx − D Δẋ) (2.19), Δx = (p − p_d, log(R R_dᵀ));
+* τ_null = N (−D_n q̇ − K_n (q − q_d,0)), N = I − Jᵀ Λ J M⁻¹ (2.20–2.21), acting on the arm
+  joints' posture only (τ_0 has zero base entries);
+* D from K by factorization (3.8) with ζ = 0.7;
+* the arm torques saturated in value (87/12 N m) and rate (1000 N m/s).
+
+The base block of τ is the base's virtual torque τ_v^vir of (2.17); the caller feeds it (in the
+base frame) to :class:`~robot_side.controllers.base_admittance.BaseAdmittance`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_side.controllers import _kernels as _k
+from robot_side.controllers.base_admittance import AdmittanceParams
+from robot_side.controllers.stiffness import (
+    FilteredStiffness,
+    StiffnessBounds,
+    clip_stiffness,
+)
+
+F = NDArray[np.float64]
+
+PANDA_TAU_MAX = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+"""Panda joint torque limits (N m)."""
+PANDA_TAU_RATE_MAX = 1000.0
+"""Panda joint torque-rate limit (N m/s)."""
+FRANKA_READY = np.array([0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398])
+"""Franka's ready posture (rad): the default null-space posture."""
+
+
+class ModelView(Protocol):
+    """What the controller reads from the dynamics model after ``update(q, v)``.
+
+    M (10x10), C (10x10 Coriolis matrix, C(q, q̇) q̇ = Coriolis/centrifugal torques), g (10,),
+    J and dJ (6x10, LOCAL_WORLD_ALIGNED: EE origin's linear velocity and angular velocity in
+    world), ee_pos (3,), ee_rot (3x3), all for the joint order (x, y, yaw, arm 1..7).
+    """
+
+    M: F
+    C: F
+    g: F
+    J: F
+    dJ: F
+    ee_pos: F
+    ee_rot: F
+
+
+def default_stiffness(translational: float = 1000.0, rotational: float = 50.0) -> F:
+    return np.diag([translational] * 3 + [rotational] * 3)
+
+
+@dataclass(kw_only=True)
+class ImpedanceConfig:
+    """Gains and limits of the whole-body impedance controller.
+
+    k_default: initial Cartesian stiffness (6x6, N/m and Nm/rad, world frame).
+    zeta: damping factor of Eq. 3.8 (dimensionless, default 0.7).
+    stiffness_tau: time constant (s) of the first-order filter from the stiffness target to the
+      rendered stiffness.
+    pose_tau: time constant (s) of the filter from the commanded pose to the equilibrium.
+    max_target_speed: bound (m/s, rad/s) on the equilibrium's motion toward the target.
+    k_null: null-space posture stiffness (N m/rad per arm joint); the damping is
+      2 sqrt(k_null m_jj) per joint (m_jj: the arm inertia's diagonal).
+    q_null: the null-space posture of the arm (rad).
+    singular_damping: λ (in the units of J M⁻¹ Jᵀ's eigenvalues) of the damped inverse
+      Λ = U diag(s / (s² + λ²)) Uᵀ.
+    admittance: the base admittance's M_adm and D_adm (they enter the decoupled dynamics 2.18).
+    damping_every: redesign D from Λ and K every N ticks (Λ varies slowly with q).
+    """
+
+    k_default: F = field(default_factory=default_stiffness)
+    bounds: StiffnessBounds = field(default_factory=StiffnessBounds)
+    zeta: float = 0.7
+    stiffness_tau: float = 0.05
+    pose_tau: float = 0.02
+    max_target_speed: tuple[float, float] = (1.0, 2.0)
+    k_null: float = 10.0
+    q_null: F = field(default_factory=lambda: FRANKA_READY.copy())
+    singular_damping: float = 1e-3
+    tau_max: F = field(default_factory=lambda: PANDA_TAU_MAX.copy())
+    tau_rate_max: float = PANDA_TAU_RATE_MAX
+    admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
+    damping_every: int = 5
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.zeta < 10.0:
+            raise ValueError("zeta must be in (0, 10)")
+        for name in ("stiffness_tau", "pose_tau", "k_null", "singular_damping", "tau_rate_max"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0")
+
+
+@dataclass(slots=True)
+class ControlOutput:
+    """τ for one tick. tau_arm: (7,) N m to the arm's motors. tau_base: (3,) the base block of
+    the whole-body torque (world frame: N, N, N m) for the admittance."""
+
+    tau_arm: F
+    tau_base: F
+    wrench: F
+    """(6,) world: the Cartesian wrench the torque applies through Jᵀ (impedance wrench of 2.19
+    minus the null-space task's dynamically consistent part), so tau_base = J_mᵀ wrench."""
+    saturated: bool
+
+
+class WholeBodyImpedance:
+    """The controller. ``set_goal`` at command rate, ``compute`` every 1 kHz tick."""
+
+    def __init__(self, config: ImpedanceConfig | None = None) -> None:
+        self.cfg = config or ImpedanceConfig()
+        c = self.cfg
+        k0, _ = clip_stiffness(c.k_default, c.bounds)
+        self.stiffness = FilteredStiffness(k0, c.stiffness_tau)
+        self.clipped_count = 0
+        self.p_d = np.zeros(3)
+        self.R_d = np.eye(3)
+        self.p_target = np.zeros(3)
+        self.R_target = np.eye(3)
+        self.v_d = np.zeros(6)
+        self.a_d = np.zeros(6)
+        self.q_null = np.array(c.q_null, dtype=np.float64)
+        self.tau_prev = np.zeros(7)
+        self.mobile = True
+        self._m_adm = np.array(c.admittance.mass)
+        self._d_adm = np.array(c.admittance.damping)
+        self._initialized = False
+        self._inv_m_adm = 1.0 / self._m_adm
+        self._lam2 = float(c.singular_damping**2)
+        self._tau = np.zeros(10)
+        self._F = np.zeros(6)
+        self._A = np.eye(6)
+        self._tau_max = np.asarray(c.tau_max, dtype=np.float64)
+        self._zero3 = np.zeros(3)
+        self._D: F | None = None
+        self._tick = 0
+        self._has_ff = False
+        self.damping_every = c.damping_every
+
+    # ---------------------------------------------------------------- goals
+    def reset(self, model: ModelView, q: F, tau_arm: F | None = None) -> None:
+        """Set the equilibrium to the measured EE pose and the posture to q, so nothing jumps."""
+        self.p_d = model.ee_pos.copy()
+        self.R_d = model.ee_rot.copy()
+        self.p_target = self.p_d.copy()
+        self.R_target = self.R_d.copy()
+        self.v_d[:] = 0.0
+        self.a_d[:] = 0.0
+        self._has_ff = False
+        self._tick = 0
+        self.tau_prev = (
+            model.g[3:].copy() if tau_arm is None else np.array(tau_arm, dtype=np.float64)
+        )
+        self._initialized = True
+
+    def set_pose_target(self, p: F, R: F) -> None:
+        """Commanded EE pose (world): the equilibrium follows it through a filter."""
+        self.p_target = np.array(p, dtype=np.float64)
+        self.R_target = np.array(R, dtype=np.float64)
+
+    def set_velocity_feedforward(self, v_d: F) -> None:
+        """Desired EE twist ẋ_d (world, m/s and rad/s) used in μ ẋ_d and Δẋ."""
+        self.v_d = np.array(v_d, dtype=np.float64)
+        self._has_ff = bool(np.any(self.v_d != 0.0) or np.any(self.a_d != 0.0))
+
+    def set_stiffness(self, k: F) -> bool:
+        """New stiffness target (6x6, SPD, already validated). Eigenvalues beyond the bounds are
+        clipped; returns whether clipping happened (counted in ``clipped_count``)."""
+        kc, changed = clip_stiffness(k, self.cfg.bounds)
+        if changed:
+            self.clipped_count += 1
+        self.stiffness.set_target(kc)
+        self._tick = 0  # redesign the damping on the next tick
+        return changed
+
+    def set_null_posture(self, q_arm: F) -> None:
+        self.q_null = np.array(q_arm, dtype=np.float64)
+
+    # ----------------------------------------------------------------- tick
+    def _advance_equilibrium(self, dt: float) -> None:
+        """Move the equilibrium (p_d, R_d) toward the target: first-order, speed-bounded."""
+        c = self.cfg
+        _k.advance_equilibrium(
+            self.p_d,
+            self.R_d,
+            self.p_target,
+            self.R_target,
+            min(1.0, dt / c.pose_tau),
+            c.max_target_speed[0] * dt,
+            c.max_target_speed[1] * dt,
+        )
+
+    def compute(self, model: ModelView, q: F, v: F, dt: float) -> ControlOutput:
+        """Torques for one tick of length ``dt`` (s) at state (q, v) (10-vectors)."""
+        if not self._initialized:
+            self.reset(model, q)
+        c = self.cfg
+        self.stiffness.update(dt)
+        self._advance_equilibrium(dt)
+        first = self._D is None
+        if first:
+            self._D = np.zeros((6, 6))
+        elif self._tick % self.damping_every == 0:
+            # D from Λ (of the previous tick's J M⁻¹ Jᵀ) and K, Eq. 3.8
+            self._D = _k.damping_from(self._A, self.stiffness.sqrt, c.zeta, self._lam2)
+        for _ in range(2 if first else 1):
+            _k.whole_body_torque(
+                self.mobile,
+                model.M,
+                model.C,
+                model.g,
+                model.J,
+                model.dJ,
+                model.ee_pos,
+                model.ee_rot,
+                q,
+                v,
+                self.p_d,
+                self.R_d,
+                self.v_d,
+                self.a_d,
+                self._has_ff,
+                self.stiffness.current,
+                self._D,
+                self.q_null,
+                c.k_null,
+                self._m_adm,
+                self._d_adm,
+                self._lam2,
+                self._tau,
+                self._F,
+                self._A,
+            )
+            if first:
+                self._D = _k.damping_from(self._A, self.stiffness.sqrt, c.zeta, self._lam2)
+                first = False
+        self._tick += 1
+        out = np.empty(7)
+        sat = _k.saturate(self._tau[3:], self.tau_prev, self._tau_max, c.tau_rate_max * dt, out)
+        self.tau_prev[:] = out
+        return ControlOutput(
+            tau_arm=out, tau_base=self._tau[:3].copy(), wrench=self._F.copy(), saturated=sat
+        )
+
+    @property
+    def damping(self) -> F:
+        """The Cartesian damping D (6x6, world) in use."""
+        return self._D if self._D is not None else np.zeros((6, 6))

@@ -1,0 +1,282 @@
+"""The robot side without middleware: simulator + dynamics model + controller + modes.
+
+:class:`RobotCore` is what ``hitl robot`` runs every 1 kHz tick, and what tests, the stiffness
+probe and the benchmarks drive directly (the same code path). It takes validated commands
+(:mod:`hitl.commands`) and knows nothing of Zenoh.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from hitl.commands import (
+    BaseWrenchCommand,
+    Command,
+    HandCommand,
+    Mode,
+    ModeCommand,
+    PoseCommand,
+    StiffnessCommand,
+    TwistCommand,
+)
+from robot_side import modes
+from robot_side.controllers.base_admittance import AdmittanceParams, BaseAdmittance
+from robot_side.controllers.whole_body_impedance import (
+    ControlOutput,
+    ImpedanceConfig,
+    WholeBodyImpedance,
+    default_stiffness,
+)
+from robot_side.model import MocaModel
+from sim.world import SimWorld
+
+F = NDArray[np.float64]
+
+
+def rot_z(yaw: float) -> F:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def quat_to_rot(q_xyzw: F) -> F:
+    x, y, z, w = q_xyzw
+    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+
+
+def rot_to_quat(R: F) -> F:
+    q = pin.Quaternion(R)
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+@dataclass(kw_only=True)
+class RobotConfig:
+    """Robot-side settings.
+
+    rate_hz: control rate (the simulation steps at the same rate). admittance_every: run the
+    base admittance every N ticks (3 at 1 kHz: about 300 Hz, the thesis' rate).
+    command_timeout: s of the robot's clock after which a setpoint stream counts as absent
+    (a base command then falls to zero). locomotion_stiffness: the decoupled arm's soft
+    impedance in locomotion mode (N/m, Nm/rad).
+    """
+
+    rate_hz: float = 1000.0
+    admittance_every: int = 3
+    command_timeout: float = 0.1
+    scene: str = "table"
+    impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
+    admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
+    locomotion_stiffness: F = field(default_factory=lambda: default_stiffness(300.0, 20.0))
+    initial_mode: Mode = Mode.IDLE
+    base_locked: bool = False
+    initial_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Start pose of the base in the world (x m, y m, yaw rad)."""
+
+
+@dataclass(slots=True)
+class RobotSnapshot:
+    """The robot's state at one instant (world frame unless said)."""
+
+    t: float
+    mode: Mode
+    q: F
+    v: F
+    tau: F
+    base_pose: F  # (x, y, yaw)
+    base_velocity_cmd: F  # (vx, vy, wz) base frame, from the admittance
+    ee_pos: F
+    ee_rot: F
+    ee_twist: F  # (6,) world
+    ee_target_pos: F
+    ee_target_rot: F
+    wrench: F  # F_ext (6,) world, at the EE
+    k_commanded: F
+    k_rendered: F
+
+
+class RobotCore:
+    """One MOCA under whole-body impedance control in MuJoCo."""
+
+    def __init__(
+        self,
+        config: RobotConfig | None = None,
+        world: SimWorld | None = None,
+        model: MocaModel | None = None,
+    ) -> None:
+        self.cfg = config or RobotConfig()
+        self.world = world or SimWorld(scene=self.cfg.scene)
+        self.model = model or MocaModel.from_mjcf()
+        self.ctrl = WholeBodyImpedance(self.cfg.impedance)
+        self.admittance = BaseAdmittance(self.cfg.admittance)
+        self.dt = 1.0 / self.cfg.rate_hz
+        self.mode = self.cfg.initial_mode
+        self.mode_events: list[tuple[float, Mode, str]] = []
+        self.k_commanded = self.ctrl.stiffness.target.copy()
+        self.base_cmd = np.zeros(3)  # base frame (Fx, Fy, Mz)
+        self._base_cmd_time = -np.inf
+        self.v_base_cmd = np.zeros(3)
+        self.tau_v = np.zeros(3)  # base virtual torque fed to the admittance (base frame)
+        self._v_world = np.zeros(3)
+        self.tick_count = 0
+        self.last_output: ControlOutput | None = None
+        self._loco_offset: tuple[F, F] | None = None
+        if any(self.cfg.initial_base):
+            self._place_base(self.cfg.initial_base)
+        self.world.lock_base(self.cfg.base_locked)
+        self.reset_equilibrium()
+
+    # ------------------------------------------------------------- helpers
+    @property
+    def time(self) -> float:
+        return self.world.time
+
+    def base_pose(self) -> F:
+        q = self.world.q
+        return np.array([q[0], q[1], q[2]])
+
+    def _place_base(self, pose: tuple[float, float, float]) -> None:
+        import mujoco
+
+        m, d = self.world.model, self.world.data
+        for name, val in zip(("base_x", "base_y", "base_yaw"), pose, strict=True):
+            d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = val
+        mujoco.mj_forward(m, d)
+
+    def reset_equilibrium(self) -> None:
+        """Re-seat targets on the measured state (start, mode switches, re-engagement)."""
+        self.model.update(self.world.q, self.world.v)
+        tau = self.last_output.tau_arm if self.last_output is not None else None
+        self.ctrl.reset(self.model, self.world.q, tau)
+        self._update_mobility()
+
+    def _update_mobility(self) -> None:
+        self.ctrl.mobile = modes.uses_whole_body(self.mode) and not self.cfg.base_locked
+        if self.mode is Mode.LOCOMOTION:
+            # arm equilibrium fixed in the base frame
+            yaw = self.world.q[2]
+            Rb = rot_z(yaw)
+            pb = np.array([self.world.q[0], self.world.q[1], 0.0])
+            self._loco_offset = (Rb.T @ (self.ctrl.p_d - pb), Rb.T @ self.ctrl.R_d)
+        else:
+            self._loco_offset = None
+
+    # ------------------------------------------------------------ commands
+    def apply(self, command: Command) -> None:
+        """Apply one validated command (at command rate)."""
+        if isinstance(command, ModeCommand):
+            self.request_mode(command.mode, command.reason or "operator")
+        elif isinstance(command, PoseCommand):
+            if modes.follows_operator_pose(self.mode) or self.mode is Mode.IDLE:
+                self.ctrl.set_pose_target(command.position, quat_to_rot(command.quaternion))
+        elif isinstance(command, TwistCommand):
+            if modes.follows_operator_pose(self.mode):
+                self.ctrl.set_velocity_feedforward(
+                    np.concatenate([command.linear, command.angular])
+                )
+        elif isinstance(command, StiffnessCommand):
+            self.k_commanded = command.stiffness
+            if self.mode is not Mode.LOCOMOTION:
+                self.ctrl.set_stiffness(command.stiffness)
+        elif isinstance(command, BaseWrenchCommand):
+            self.base_cmd = np.array([command.force[0], command.force[1], command.torque_z])
+            self._base_cmd_time = self.time
+        elif isinstance(command, HandCommand):
+            self.world.set_hand(command.closure)
+
+    def request_mode(self, mode: Mode, reason: str = "") -> bool:
+        if mode is self.mode:
+            return False
+        if not modes.can_switch(self.mode, mode):
+            return False
+        self.mode = mode
+        self.mode_events.append((self.time, mode, reason))
+        self.ctrl.set_velocity_feedforward(np.zeros(6))
+        if mode is Mode.LOCOMOTION:
+            self.ctrl.set_stiffness(self.cfg.locomotion_stiffness)
+        elif mode is Mode.MANIPULATION:
+            self.ctrl.set_stiffness(self.k_commanded)
+        self.reset_equilibrium()
+        return True
+
+    # ---------------------------------------------------------------- tick
+    def tick(self) -> ControlOutput:
+        """One control period: dynamics, controller, admittance (every N ticks), physics."""
+        w = self.world
+        q, v = w.q, w.v
+        self.model.update(q, v)
+        if self._loco_offset is not None:
+            Rb = rot_z(q[2])
+            pb = np.array([q[0], q[1], 0.0])
+            self.ctrl.set_pose_target(pb + Rb @ self._loco_offset[0], Rb @ self._loco_offset[1])
+        out = self.ctrl.compute(self.model, q, v, self.dt)
+        w.set_arm_torque(out.tau_arm)
+        if self.tick_count % self.cfg.admittance_every == 0:
+            self._step_admittance(q[2], out)
+        w.step()
+        self.tick_count += 1
+        self.last_output = out
+        return out
+
+    def _step_admittance(self, yaw: float, out: ControlOutput) -> None:
+        h = self.dt * self.cfg.admittance_every
+        c, s = math.cos(yaw), math.sin(yaw)
+        tx = ty = tz = 0.0
+        if self.ctrl.mobile:
+            # the base block of the whole-body torque (world x, y, yaw) in the base frame
+            fx, fy = out.tau_base[0], out.tau_base[1]
+            tx, ty, tz = c * fx + s * fy, -s * fx + c * fy, out.tau_base[2]
+        if self.time - self._base_cmd_time <= self.cfg.command_timeout:
+            tx += self.base_cmd[0]
+            ty += self.base_cmd[1]
+            tz += self.base_cmd[2]
+        if self.cfg.base_locked:
+            tx = ty = tz = 0.0
+        self.tau_v[0], self.tau_v[1], self.tau_v[2] = tx, ty, tz
+        vb = self.admittance.step(self.tau_v, h)
+        self.v_base_cmd = vb.copy()
+        self._v_world[0] = c * vb[0] - s * vb[1]
+        self._v_world[1] = s * vb[0] + c * vb[1]
+        self._v_world[2] = vb[2]
+        self.world.set_base_velocity(self._v_world)
+
+    def run(self, seconds: float) -> None:
+        for _ in range(int(round(seconds * self.cfg.rate_hz))):
+            self.tick()
+
+    # ------------------------------------------------------------ snapshot
+    def snapshot(self) -> RobotSnapshot:
+        w = self.world
+        q, v = w.q.copy(), w.v.copy()
+        self.model.update(q, v)
+        out = self.last_output
+        tau = np.zeros(10)
+        if out is not None:
+            tau[:3] = out.tau_base
+            tau[3:] = out.tau_arm
+        return RobotSnapshot(
+            t=self.time,
+            mode=self.mode,
+            q=q,
+            v=v,
+            tau=tau,
+            base_pose=q[:3].copy(),
+            base_velocity_cmd=self.v_base_cmd.copy(),
+            ee_pos=self.model.ee_pos.copy(),
+            ee_rot=self.model.ee_rot.copy(),
+            ee_twist=self.model.J @ v,
+            ee_target_pos=self.ctrl.p_d.copy(),
+            ee_target_rot=self.ctrl.R_d.copy(),
+            wrench=w.ft_wrench_world(),
+            k_commanded=np.array(self.k_commanded),
+            k_rendered=self.ctrl.stiffness.current.copy(),
+        )
+
+
+def w_from_base(v_base: F, yaw: float) -> F:
+    """Base-frame velocity (vx, vy, wz) -> world-frame (ẋ, ẏ, ψ̇)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([c * v_base[0] - s * v_base[1], s * v_base[0] + c * v_base[1], v_base[2]])

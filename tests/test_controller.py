@@ -1,0 +1,176 @@
+"""Whole-body impedance controller in the real MuJoCo world with real Pinocchio dynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hitl.commands import BaseWrenchCommand, Mode, PoseCommand
+from robot_side.controllers.base_admittance import AdmittanceParams, BaseAdmittance
+from robot_side.controllers.stiffness import StiffnessBounds, clip_stiffness
+from robot_side.controllers.whole_body_impedance import ImpedanceConfig, WholeBodyImpedance
+from robot_side.core import RobotConfig, RobotCore, rot_to_quat
+from robot_side.probe import probe_stiffness
+
+
+@pytest.mark.parametrize(
+    "k3",
+    [
+        np.diag([300.0] * 3),
+        np.diag([1000.0] * 3),
+        np.diag([3000.0] * 3),
+        np.array([[1500.0, 300.0, 0.0], [300.0, 800.0, 100.0], [0.0, 100.0, 500.0]]),
+    ],
+    ids=["iso300", "iso1000", "iso3000", "anisotropic"],
+)
+def test_rendered_static_stiffness_equals_commanded(k3: np.ndarray) -> None:
+    """Static probes at the EE (base locked): ‖K_meas − K_cmd‖_F/‖K_cmd‖_F ≤ 5 %."""
+    r = probe_stiffness(k3)
+    assert r.relative_error <= 0.05, (r.measured, r.relative_error)
+
+
+def test_equilibrium_at_start_nothing_jumps() -> None:
+    """At start the equilibrium is the measured pose: the arm holds still (gravity only)."""
+    core = RobotCore(RobotConfig(scene="empty"))
+    s0 = core.snapshot()
+    core.run(1.0)
+    s1 = core.snapshot()
+    assert np.linalg.norm(s1.ee_pos - s0.ee_pos) < 1e-4
+    assert np.max(np.abs(s1.q - s0.q)) < 1e-3
+
+
+def test_null_space_posture_torque_does_not_move_ee() -> None:
+    """Changing the null-space posture moves the joints (2.20–2.21) but not the EE."""
+    core = RobotCore(RobotConfig(scene="empty", base_locked=True))
+    core.run(0.2)
+    s0 = core.snapshot()
+    q_null = s0.q[3:].copy()
+    q_null[0] += 0.4  # joint 1: swings the elbow around the EE
+    q_null[2] -= 0.4
+    core.ctrl.cfg.k_null = 30.0
+    core.ctrl.set_null_posture(q_null)
+    core.run(4.0)
+    s1 = core.snapshot()
+    assert np.max(np.abs(s1.q[3:] - s0.q[3:])) > 0.1  # the posture did change
+    assert np.linalg.norm(s1.ee_pos - s0.ee_pos) < 2e-3
+
+
+def test_target_beyond_reach_moves_base_by_the_admittance_of_the_whole_body_torque() -> None:
+    """A target 1.5 m ahead (beyond the arm's reach) moves the base; each base velocity
+    command is exactly the admittance's (2.17) response to the base block J_mᵀF of the
+    whole-body torque, rotated into the base frame."""
+    core = RobotCore(RobotConfig(scene="empty"))
+    s0 = core.snapshot()
+    core.request_mode(Mode.MANIPULATION)
+    core.apply(PoseCommand(s0.ee_pos + np.array([1.5, 0.0, 0.0]), rot_to_quat(s0.ee_rot)))
+    replica = BaseAdmittance(AdmittanceParams())
+    h = core.dt * core.cfg.admittance_every
+    max_dev = 0.0
+    for k in range(8000):
+        yaw = core.world.q[2]
+        out = core.tick()
+        J = core.model.J  # J at the state the tick used (model updated before compute)
+        np.testing.assert_allclose(out.tau_base, J[:, :3].T @ out.wrench, atol=1e-9)
+        if k % core.cfg.admittance_every == 0:
+            c, s = np.cos(yaw), np.sin(yaw)
+            tb = out.tau_base
+            tau_v = np.array([c * tb[0] + s * tb[1], -s * tb[0] + c * tb[1], tb[2]])
+            v = replica.step(tau_v, h)
+            max_dev = max(max_dev, float(np.max(np.abs(v - core.v_base_cmd))))
+    s1 = core.snapshot()
+    assert max_dev < 1e-12
+    assert s1.base_pose[0] - s0.base_pose[0] > 0.5
+    assert np.linalg.norm(s1.ee_pos - (s0.ee_pos + [1.5, 0, 0])) < 0.05
+
+
+def test_base_admittance_steady_state_and_time_constant() -> None:
+    """M q̈ + D q̇ = τ: v → τ/D with time constant M/D (exact discretization)."""
+    adm = BaseAdmittance()
+    tau = np.array([52.0, -26.0, 2.08])
+    h = 1.0 / 300.0
+    tc = adm.time_constant
+    n = int(round(tc[0] / h))
+    for _ in range(n):
+        v = adm.step(tau, h)
+    expected = tau / adm.d * (1 - np.exp(-n * h / tc))
+    np.testing.assert_allclose(v, expected, rtol=1e-12)
+    for _ in range(3000):
+        v = adm.step(tau, h)
+    np.testing.assert_allclose(v, tau / adm.d, rtol=1e-9)
+
+
+def test_base_velocity_in_mujoco_reaches_tau_over_d() -> None:
+    """In the MuJoCo robot (locomotion mode), a constant base torque τ drives the real base
+    at τ/D_adm in steady state, reached with the time constant M_adm/D_adm."""
+    core = RobotCore(RobotConfig(scene="empty"))
+    core.request_mode(Mode.LOCOMOTION)
+    tau = np.array([31.2, 0.0])
+    D, M = 104.0, 32.5
+    vs, ts = [], []
+    for k in range(3000):
+        if k % 10 == 0:
+            core.apply(BaseWrenchCommand(tau))
+        core.tick()
+        vs.append(core.world.v[0])
+        ts.append(core.time)
+    v = np.array(vs)
+    t = np.array(ts)
+    assert v[-1] == pytest.approx(tau[0] / D, rel=0.02)
+    t63 = t[np.argmax(v >= 0.632 * tau[0] / D)]
+    assert t63 == pytest.approx(M / D, rel=0.05)
+
+
+def test_stiffness_clipping_is_counted() -> None:
+    k = np.diag([5000.0, 5.0, 1000.0, 500.0, 0.5, 50.0])
+    kc, changed = clip_stiffness(k, StiffnessBounds())
+    assert changed
+    np.testing.assert_allclose(np.diag(kc), [3000, 10, 1000, 300, 1, 50], atol=1e-9)
+    ctrl = WholeBodyImpedance(ImpedanceConfig())
+    assert ctrl.set_stiffness(k) and ctrl.clipped_count == 1
+    assert not ctrl.set_stiffness(np.diag([500.0] * 3 + [20.0] * 3))
+    assert ctrl.clipped_count == 1
+
+
+def test_torque_rate_and_value_saturation() -> None:
+    """A 2 m target step: |Δτ| ≤ 1000 N m/s · dt per tick and |τ| ≤ 87/12 N m."""
+    core = RobotCore(RobotConfig(scene="empty"))
+    s0 = core.snapshot()
+    core.request_mode(Mode.MANIPULATION)
+    core.ctrl.cfg.max_target_speed = (1e3, 1e3)
+    core.ctrl.cfg.pose_tau = 1e-3
+    core.apply(PoseCommand(s0.ee_pos + np.array([0.0, 0.0, -0.6]), rot_to_quat(s0.ee_rot)))
+    prev = core.ctrl.tau_prev.copy()
+    limits = np.array([87.0] * 4 + [12.0] * 3)
+    saturated = False
+    for _ in range(300):
+        out = core.tick()
+        assert np.all(np.abs(out.tau_arm - prev) <= 1.0 + 1e-9)
+        assert np.all(np.abs(out.tau_arm) <= limits + 1e-9)
+        saturated |= out.saturated
+        prev = out.tau_arm
+    assert saturated
+
+
+def test_singular_configuration_gives_finite_torque() -> None:
+    """Arm straight up (q_arm = 0, a singular configuration): Λ is damped, τ is finite."""
+    core = RobotCore(RobotConfig(scene="empty", base_locked=True))
+    core.world.set_state(np.zeros(10))
+    core.reset_equilibrium()
+    for _ in range(200):
+        out = core.tick()
+        assert np.all(np.isfinite(out.tau_arm)) and np.all(np.isfinite(out.tau_base))
+
+
+def test_non_finite_state_holds_last_torque() -> None:
+    core = RobotCore(RobotConfig(scene="empty"))
+    core.run(0.05)
+    ctrl, model = core.ctrl, core.model
+    q, v = core.world.q, core.world.v
+    model.update(q, v)
+    good = ctrl.compute(model, q, v, core.dt).tau_arm
+    v_bad = v.copy()
+    v_bad[4] = np.nan
+    model.update(q, v_bad)
+    out = ctrl.compute(model, q, v_bad, core.dt)
+    assert np.all(np.isfinite(out.tau_arm)) and out.saturated
+    np.testing.assert_allclose(out.tau_arm, good)
