@@ -41,7 +41,10 @@ def _timeit(fn, n: int) -> np.ndarray:
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
-    return {"median_us": round(float(np.median(us)), 2), "p99_us": round(float(np.percentile(us, 99)), 2)}
+    return {
+        "median_us": round(float(np.median(us)), 2),
+        "p99_us": round(float(np.percentile(us, 99)), 2),
+    }
 
 
 def micro(n: int = 5000) -> dict[str, object]:
@@ -55,7 +58,9 @@ def micro(n: int = 5000) -> dict[str, object]:
     d2.qpos[:], d2.qvel[:], d2.ctrl[:] = w.data.qpos, w.data.qvel, w.data.ctrl
     res = {
         "mj_step": _stats(_timeit(lambda: mujoco.mj_step(w.model, d2), n)),
-        "pin_computeAllTerms": _stats(_timeit(lambda: pin.computeAllTerms(model.model, model.data, q, v), n)),
+        "pin_computeAllTerms": _stats(
+            _timeit(lambda: pin.computeAllTerms(model.model, model.data, q, v), n)
+        ),
         "model_update": _stats(_timeit(lambda: model.update(q, v), n)),
     }
     model.update(q, v)
@@ -94,8 +99,15 @@ def role_robot(endpoint: str, out: str, seconds: float) -> None:
     node = ProbedNode(RobotCore(RobotConfig(scene="empty")), bus, NodeConfig())
     node.run(seconds)
     bus.close()
-    Path(out).write_text(json.dumps({"latency_s": lat, "loop_rate_hz": node.loop_rate_hz,
-                                     "overruns": node.loop.stats.overruns if node.loop else 0}))
+    Path(out).write_text(
+        json.dumps(
+            {
+                "latency_s": lat,
+                "loop_rate_hz": node.loop_rate_hz,
+                "overruns": node.loop.stats.overruns if node.loop else 0,
+            }
+        )
+    )
 
 
 def role_echo(endpoint: str) -> None:
@@ -126,26 +138,42 @@ def latency(n: int = 2000) -> dict[str, object]:
         s.liveliness().declare_subscriber("bench/echo", lambda smp: alive.set(), history=True)
         rtts: list[float] = []
         t_send = [0.0]
-        s.declare_subscriber("bench/pong", lambda smp: (rtts.append(time.perf_counter() - t_send[0]), got.set()))
+        s.declare_subscriber(
+            "bench/pong", lambda smp: (rtts.append(time.perf_counter() - t_send[0]), got.set())
+        )
         pub = s.declare_publisher("bench/ping", express=True)
         alive.wait(30)
         payload = bytes(100)
-        for i in range(n + 100):
+        for _ in range(n + 100):
             got.clear()
             t_send[0] = time.perf_counter()
             pub.put(payload)
             got.wait(1.0)
         echo.kill()
     one_way = np.array(rtts[100:]) / 2 * 1e3
-    res["zenoh_raw_ping_one_way_ms"] = {"p50": round(float(np.percentile(one_way, 50)), 3),
-                                        "p99": round(float(np.percentile(one_way, 99)), 3)}
+    res["zenoh_raw_ping_one_way_ms"] = {
+        "p50": round(float(np.percentile(one_way, 50)), 3),
+        "p99": round(float(np.percentile(one_way, 99)), 3),
+    }
     # operator -> robot loop intake, over the toolkit's bus and validation path
     ep = free_endpoint()
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "lat.json")
         seconds = n / 100.0 + 3.0
-        robot = subprocess.Popen([sys.executable, __file__, "--role", "robot", "--endpoint", ep,
-                                  "--out", out, "--seconds", str(seconds)])
+        robot = subprocess.Popen(
+            [
+                sys.executable,
+                __file__,
+                "--role",
+                "robot",
+                "--endpoint",
+                ep,
+                "--out",
+                out,
+                "--seconds",
+                str(seconds),
+            ]
+        )
         bus = Bus(BusConfig.client_default(ep), node="operator")
         alive = threading.Event()
         bus.subscribe_liveliness("robot", lambda smp: alive.set())
@@ -162,9 +190,11 @@ def latency(n: int = 2000) -> dict[str, object]:
         bus.close()
         data = json.loads(Path(out).read_text())
     lat = np.array(data["latency_s"]) * 1e3
-    res["operator_to_robot_intake_ms"] = {"p50": round(float(np.percentile(lat, 50)), 3),
-                                          "p99": round(float(np.percentile(lat, 99)), 3),
-                                          "samples": int(lat.size)}
+    res["operator_to_robot_intake_ms"] = {
+        "p50": round(float(np.percentile(lat, 50)), 3),
+        "p99": round(float(np.percentile(lat, 99)), 3),
+        "samples": int(lat.size),
+    }
     res["robot_loop_rate_hz_during_latency_run"] = round(data["loop_rate_hz"], 1)
     res["robot_overruns_during_latency_run"] = data["overruns"]
     return res
@@ -193,10 +223,15 @@ def main() -> None:
     for k in ("controller_step", "mj_step", "pin_computeAllTerms", "model_update", "full_tick"):
         print(f"  {k:22s} {mi[k]['median_us']:8.1f} / {mi[k]['p99_us']:8.1f}")
     print(f"  tick / (mj_step + computeAllTerms) = {mi['tick_over_step_plus_terms']} (target <= 3)")
-    print(f"  headless real-time factor at 1 kHz = {mi['headless_realtime_factor']}x (target >= 20)")
+    print(
+        f"  headless real-time factor at 1 kHz = {mi['headless_realtime_factor']}x (target >= 20)"
+    )
     zr, op = la["zenoh_raw_ping_one_way_ms"], la["operator_to_robot_intake_ms"]
     print(f"  raw zenoh ping one way      p50 {zr['p50']:.3f} ms  p99 {zr['p99']:.3f} ms")
-    print(f"  operator -> robot intake    p50 {op['p50']:.3f} ms  p99 {op['p99']:.3f} ms (target p99 <= 2)")
+    print(
+        f"  operator -> robot intake    p50 {op['p50']:.3f} ms  p99 {op['p99']:.3f} ms"
+        " (target p99 <= 2)"
+    )
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 @pytest.fixture(scope="session", autouse=True)
 def _warm_kernels() -> None:
     """Compile (or load from cache) the controller kernels before any subprocess needs them."""
-    from robot_side.core import RobotCore, RobotConfig
+    from robot_side.core import RobotConfig, RobotCore
 
     RobotCore(RobotConfig(scene="empty")).tick()
 
@@ -36,7 +36,10 @@ class Proc:
         self.args = args
         self.p = subprocess.Popen(
             [sys.executable, "-m", "hitl.cli", *args],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            cwd=ROOT,
         )
 
     def wait(self, timeout: float = 120.0) -> tuple[int, str]:

@@ -46,7 +46,9 @@ def test_kernel_matches_numpy_reference(mobile: bool, with_ff: bool) -> None:
     model = MocaModel.from_mjcf()
     rng = np.random.default_rng(7)
     for _ in range(10):
-        q = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(model.lower[3:] + 0.2, model.upper[3:] - 0.2)])
+        q = np.concatenate(
+            [rng.uniform(-1, 1, 3), rng.uniform(model.lower[3:] + 0.2, model.upper[3:] - 0.2)]
+        )
         v = rng.normal(0, 0.3, 10)
         model.update(q, v)
         p_d = model.ee_pos + rng.normal(0, 0.05, 3)
@@ -60,9 +62,33 @@ def test_kernel_matches_numpy_reference(mobile: bool, with_ff: bool) -> None:
         tau = np.zeros(10)
         F = np.zeros(6)
         A = np.zeros((6, 6))
-        k.whole_body_torque(mobile, model.M, model.C, model.g, model.J, model.dJ, model.ee_pos,
-                            model.ee_rot, q, v, p_d, R_d, v_d, np.zeros(6), with_ff, K, D, q_null,
-                            10.0, M_ADM, D_ADM, LAM**2, tau, F, A)
+        k.whole_body_torque(
+            mobile,
+            model.M,
+            model.C,
+            model.g,
+            model.J,
+            model.dJ,
+            model.ee_pos,
+            model.ee_rot,
+            q,
+            v,
+            p_d,
+            R_d,
+            v_d,
+            np.zeros(6),
+            with_ff,
+            K,
+            D,
+            q_null,
+            10.0,
+            M_ADM,
+            D_ADM,
+            LAM**2,
+            tau,
+            F,
+            A,
+        )
         ref_arm, ref_base, ref_A = reference(model, q, v, p_d, R_d, v_d, K, D, q_null, 10.0, mobile)
         np.testing.assert_allclose(A, ref_A, rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(tau[3:], ref_arm, rtol=1e-6, atol=1e-7)
@@ -83,7 +109,9 @@ def test_damping_factorization_matches_eq_3_8() -> None:
     lam = np.diag([2.0, 3.0, 4.0, 0.1, 0.2, 0.3])
     kd = np.diag([300.0, 1000.0, 3000.0, 10.0, 20.0, 30.0])
     D = k.damping_from(np.linalg.inv(lam), np.sqrt(kd), 0.7, 0.0)
-    np.testing.assert_allclose(np.diag(D), 2 * 0.7 * np.sqrt(np.diag(lam) * np.diag(kd)), rtol=1e-10)
+    np.testing.assert_allclose(
+        np.diag(D), 2 * 0.7 * np.sqrt(np.diag(lam) * np.diag(kd)), rtol=1e-10
+    )
 
 
 def test_log3_matches_pinocchio_including_near_pi() -> None:

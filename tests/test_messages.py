@@ -28,7 +28,9 @@ def _send(intake: CommandIntake, msg_stream: str, msg, seq: int, source: str = "
 @pytest.mark.parametrize(
     "command",
     [
-        PoseCommand(np.array([1.0, -0.5, 0.8]), np.array([0.0, 0.0, np.sin(0.2), np.cos(0.2)]), 1.5),
+        PoseCommand(
+            np.array([1.0, -0.5, 0.8]), np.array([0.0, 0.0, np.sin(0.2), np.cos(0.2)]), 1.5
+        ),
         TwistCommand(np.array([0.1, 0.0, -0.1]), np.array([0.0, 0.2, 0.0]), 2.0),
         StiffnessCommand(np.diag([1500.0, 200.0, 200.0, 20.0, 20.0, 20.0]), 3.25),
         BaseWrenchCommand(np.array([30.0, -10.0]), 2.5, 4.0),
@@ -52,7 +54,10 @@ def test_every_command_round_trips_through_cdr(command) -> None:
 
 
 def test_attachment_and_time_encoding() -> None:
-    assert m.decode_attachment(m.encode_attachment(2**40 + 3, "operator")) == (2**40 + 3, "operator")
+    assert m.decode_attachment(m.encode_attachment(2**40 + 3, "operator")) == (
+        2**40 + 3,
+        "operator",
+    )
     with pytest.raises(ValueError):
         m.decode_attachment(b"\x01\x02")
     t = m.stamp_to_time(12.999999999_7)
@@ -66,8 +71,10 @@ def _k(values: np.ndarray):
 
 BAD = {
     "non_finite": ("pose", m.pose_stamped(0.0, "world", np.array([np.nan, 0, 0.5]), Q_ID)),
-    "non_unit_quaternion": ("pose", m.pose_stamped(0.0, "world", np.array([1.0, 0, 0.5]),
-                                                   np.array([0.0, 0.0, 0.0, 1.001]))),
+    "non_unit_quaternion": (
+        "pose",
+        m.pose_stamped(0.0, "world", np.array([1.0, 0, 0.5]), np.array([0.0, 0.0, 0.0, 1.001])),
+    ),
     "out_of_area": ("pose", m.pose_stamped(0.0, "world", np.array([1.0, 0, 50.0]), Q_ID)),
     "wrong_frame": ("pose", m.pose_stamped(0.0, "base", np.array([1.0, 0, 0.5]), Q_ID)),
     "not_symmetric": ("stiffness", _k(np.diag([300.0] * 6) + np.triu(np.ones((6, 6)), 1))),
@@ -97,8 +104,12 @@ def test_malformed_bytes_missing_attachment_and_order() -> None:
     assert intake.accept("hand", good, m.encode_attachment(5, "op")) is None  # replayed
     assert intake.accept("hand", good, m.encode_attachment(4, "op")) is None  # older
     assert intake.accept("hand", good, m.encode_attachment(1, "other")) is not None  # new source
-    assert intake.rejected.counts == {"decode": 2, "no_attachment": 1, "unknown_stream": 1,
-                                      "out_of_order": 2}
+    assert intake.rejected.counts == {
+        "decode": 2,
+        "no_attachment": 1,
+        "unknown_stream": 1,
+        "out_of_order": 2,
+    }
     assert intake.accepted == 2
 
 

@@ -15,8 +15,8 @@ import zenoh
 
 from hitl import messages as m
 from hitl.bus import Bus, BusConfig
-from hitl.validation import encode_command
 from hitl.commands import StiffnessCommand
+from hitl.validation import encode_command
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,19 +26,33 @@ def _decode(sample, msgtype):
 
 
 def test_commands_reach_the_robot_state_reaches_the_operator_bad_input_is_rejected(spawn, endpoint):
-    robot = spawn("robot", "--listen", endpoint, "--lockstep", "--duration", "1.5",
-                  "--scene", "empty", "--headless")
+    robot = spawn(
+        "robot",
+        "--listen",
+        endpoint,
+        "--lockstep",
+        "--duration",
+        "1.5",
+        "--scene",
+        "empty",
+        "--headless",
+    )
     bus = Bus(BusConfig.client_default(endpoint), node="operator")
     alive = threading.Event()
-    bus.subscribe_liveliness("robot", lambda s: alive.set() if s.kind == zenoh.SampleKind.PUT else None)
+    bus.subscribe_liveliness(
+        "robot", lambda s: alive.set() if s.kind == zenoh.SampleKind.PUT else None
+    )
     clocks: queue.Queue = queue.Queue()
     bus.subscribe_callback("hitl/moca/state/clock", clocks.put)
     statuses: list = []
-    bus.subscribe_callback("hitl/moca/state/status",
-                           lambda s: statuses.append(_decode(s, "hitl_msgs/msg/RobotStatus")))
+    bus.subscribe_callback(
+        "hitl/moca/state/status", lambda s: statuses.append(_decode(s, "hitl_msgs/msg/RobotStatus"))
+    )
     kcmds: list = []
-    bus.subscribe_callback("hitl/moca/state/stiffness_commanded",
-                           lambda s: kcmds.append(_decode(s, "hitl_msgs/msg/Stiffness")))
+    bus.subscribe_callback(
+        "hitl/moca/state/stiffness_commanded",
+        lambda s: kcmds.append(_decode(s, "hitl_msgs/msg/Stiffness")),
+    )
     assert alive.wait(60), "robot never became alive"
     k_good = np.diag([1500.0, 200.0, 200.0, 20.0, 20.0, 20.0])
     k_bad = np.diag([300.0, -5.0, 300.0, 20.0, 20.0, 20.0])
@@ -58,8 +72,11 @@ def test_commands_reach_the_robot_state_reaches_the_operator_bad_input_is_reject
                     sent.add("good")
                 if t >= 0.3 and "bad" not in sent:
                     pub_k.put(m.stiffness(t, "world", k_bad))
-                    pub_pose.put(m.pose_stamped(t, "world", np.array([np.nan, 0.0, 0.5]),
-                                                np.array([0.0, 0.0, 0.0, 1.0])))
+                    pub_pose.put(
+                        m.pose_stamped(
+                            t, "world", np.array([np.nan, 0.0, 0.5]), np.array([0.0, 0.0, 0.0, 1.0])
+                        )
+                    )
                     sent.add("bad")
                 if t >= 0.4 and "garbage" not in sent:  # the pose stream is latest-only:
                     pub_pose.put_bytes(b"\x00\x01\x00\x00not a pose")  # one per tick
@@ -77,21 +94,28 @@ def test_commands_reach_the_robot_state_reaches_the_operator_bad_input_is_reject
     assert rejected == {"not_positive_definite": 1, "non_finite": 1, "decode": 1}
     assert final.accepted == 1
     np.testing.assert_allclose(np.asarray(kcmds[-1].stiffness).reshape(6, 6), k_good)
-    summary = json.loads(out[out.index("{"):])
+    summary = json.loads(out[out.index("{") :])
     assert summary["messages_rejected"] == rejected
 
 
 def test_demo_two_processes_write_a_valid_rrd(tmp_path):
     out = tmp_path / "demo.rrd"
-    p = subprocess.run([sys.executable, "-m", "hitl.cli", "demo", "--lockstep", "--out", str(out),
-                        "--json"], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    p = subprocess.run(
+        [sys.executable, "-m", "hitl.cli", "demo", "--lockstep", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
-    summary = json.loads(p.stdout[p.stdout.index("{"):])
+    summary = json.loads(p.stdout[p.stdout.index("{") :])
     assert summary["base_travel_m"] > 0.95  # the base drove (at least) 1 m
     assert summary["final_k_rendered_diag"][0] == 2000.0  # soft → stiff along x
     assert summary["messages_rejected"] == {}
     assert summary["operator"]["published"]["pose"] > 1000
     assert all(v == 0 for v in summary["mujoco_warnings"].values())
     rerun = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
-    v = subprocess.run([rerun, "rrd", "verify", str(out)], capture_output=True, text=True, timeout=120)
+    v = subprocess.run(
+        [rerun, "rrd", "verify", str(out)], capture_output=True, text=True, timeout=120
+    )
     assert v.returncode == 0, v.stdout + v.stderr
