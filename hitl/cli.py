@@ -118,6 +118,12 @@ class _TrackingStats:
             "tracking_error_rms_m": float(np.sqrt(np.mean(e**2))),
             "tracking_error_max_m": float(np.max(e)),
             "base_travel_m": base_travel,
+            "base_displacement_m": (
+                [round(float(x), 5) for x in self.last.base_pose - self.first.base_pose]
+                if self.first is not None
+                else [0.0, 0.0, 0.0]
+            ),
+            "modes": [[round(t, 3), mode.value, reason] for t, mode, reason in core.mode_events],
             "final_mode": core.mode.value,
             "final_k_rendered_diag": [
                 round(float(x), 1) for x in np.diag(core.ctrl.stiffness.current)
@@ -128,11 +134,58 @@ class _TrackingStats:
 
 
 # ------------------------------------------------------------------ operator
+def _mocap_device(source: str, file: str | None, fmt: str | None, args: argparse.Namespace) -> Any:
+    from devices.mocap.devices import MocapLive, MocapReplay, MocapSynthetic
+
+    if source == "replay":
+        if not file:
+            raise SystemExit("hitl operator: --source replay needs --file (C3D, BVH or MVNX)")
+        if not Path(file).is_file():
+            raise FileNotFoundError(f"mocap file not found: {file}")
+        return MocapReplay(file, fmt, speed=args.speed)
+    if source == "synthetic":
+        return MocapSynthetic(args.script or "lean", seed=args.seed)
+    return MocapLive(args.port, host=args.host)
+
+
+def _emg_device(source: str, file: str | None, args: argparse.Namespace) -> Any:
+    from devices.emg.calibration import EmgCalibration
+    from devices.emg.device import EmgLiveMyo, EmgReplay, EmgSynthetic
+
+    cal = EmgCalibration.load(args.calibration) if args.calibration else None
+    if source == "replay":
+        if not file:
+            raise SystemExit("hitl operator: EMG replay needs a file (--file or --emg-file)")
+        if not Path(file).is_file():
+            raise FileNotFoundError(f"EMG file not found: {file}")
+        return EmgReplay(file, tuple(args.channels.split(",")), calibration=cal)
+    if source == "synthetic":
+        return EmgSynthetic()
+    if cal is None:
+        raise SystemExit("hitl operator: live EMG needs --calibration (run `hitl calibrate emg`)")
+    if not args.myo_address:
+        raise SystemExit("hitl operator: live EMG needs --myo-address (the armband's BLE address)")
+    import time
+
+    return EmgLiveMyo(args.myo_address, cal, clock=time.monotonic)
+
+
 def make_devices(args: argparse.Namespace) -> list[Any]:
+    """The operator's devices from the CLI flags."""
     if args.device == "scripted":
         from devices.scripted import ScriptedOperator
 
         return [ScriptedOperator()]
+    if args.device == "mocap":
+        return [_mocap_device(args.source, args.file, args.format, args)]
+    if args.device == "emg":
+        return [_emg_device(args.source, args.file, args)]
+    if args.device == "teleop":
+        from devices.teleop import TeleopOperator
+
+        mocap = _mocap_device(args.source, args.file, args.format, args)
+        emg = _emg_device(args.emg_source, args.emg_file, args) if args.emg_source else None
+        return [TeleopOperator(mocap, emg)]
     raise SystemExit(f"hitl operator: unknown device {args.device!r}")
 
 
@@ -299,6 +352,98 @@ def cmd_probe_stiffness(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------- offline analysis
+def cmd_cop(args: argparse.Namespace) -> int:
+    from devices.mocap.cop_cli import run_cop
+
+    if not Path(args.file).is_file():
+        raise FileNotFoundError(f"mocap file not found: {args.file}")
+    result = run_cop(args.file, args.format, args.out)
+    if args.json:
+        print(json.dumps(result, default=lambda o: np.asarray(o).tolist()))
+    return 0
+
+
+def cmd_emg(args: argparse.Namespace) -> int:
+    from devices.emg.emg_cli import run_emg
+
+    if not Path(args.file).is_file():
+        raise FileNotFoundError(f"EMG file not found: {args.file}")
+    summary = run_emg(
+        args.file,
+        tuple(args.channels.split(",")),
+        args.out,
+        kinematics=args.kinematics,
+        zero_phase=args.zero_phase,
+        calibration=args.calibration,
+    )
+    print(json.dumps(summary, indent=2, default=str))
+    return 0
+
+
+def cmd_calibrate_emg(args: argparse.Namespace) -> int:
+    from devices.emg.calibration import calibrate_emg
+    from devices.emg.sources import C3dEmgSource, CsvEmgSource, SyntheticEmgSource
+
+    if args.source == "synthetic":
+        src = SyntheticEmgSource()
+        rest = src.phase_windows("rest")[0]
+        mvc = [src.phase_windows("mvc_biceps")[0], src.phase_windows("mvc_triceps")[0]]
+    else:
+        if not args.file or not Path(args.file).is_file():
+            raise FileNotFoundError(f"EMG file not found: {args.file}")
+        chans = tuple(args.channels.split(","))
+        src = (
+            C3dEmgSource(args.file, chans)
+            if args.file.lower().endswith(".c3d")
+            else CsvEmgSource(args.file, chans)
+        )
+        if not args.rest or len(args.mvc) != 2:
+            raise SystemExit(
+                "hitl calibrate emg: give --rest T0 T1 and two --mvc T0 T1 windows "
+                "(biceps, then triceps), in s from the record's start"
+            )
+        rest, mvc = tuple(args.rest), [tuple(w) for w in args.mvc]
+    cal = calibrate_emg(src, rest, mvc, out=args.out)
+    print(
+        json.dumps(
+            {
+                "out": args.out,
+                "muscles": list(cal.muscles),
+                "rest": list(cal.rest),
+                "mvc": list(cal.mvc),
+                "units": cal.units,
+            }
+        )
+    )
+    return 0
+
+
+def cmd_calibrate_tele_impedance(args: argparse.Namespace) -> int:
+    """Scale K_syn to measured endpoint stiffnesses: JSON list of {q (7, rad), a_cc, K (3x3)}."""
+    from devices.emg.stiffness import FullStiffnessModel, calibrate_tele_impedance
+
+    path = Path(args.measurements)
+    if not path.is_file():
+        raise FileNotFoundError(f"measurements file not found: {path}")
+    rows = json.loads(path.read_text())
+    model = FullStiffnessModel()
+    try:
+        c = calibrate_tele_impedance(
+            model,
+            [np.asarray(r["q"], float) for r in rows],
+            [float(r["a_cc"]) for r in rows],
+            [np.asarray(r["K"], float) for r in rows],
+        )
+    except (KeyError, ValueError) as exc:
+        print(f"hitl calibrate tele-impedance: {exc}", file=sys.stderr)
+        return 2
+    out = {"k_syn_scale": c, "k_syn": np.asarray(model.k_syn).tolist(), "n_measurements": len(rows)}
+    Path(args.out).write_text(json.dumps(out, indent=2))
+    print(json.dumps({"k_syn_scale": c, "out": args.out}))
+    return 0
+
+
 # ---------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hitl", description=__doc__.split("\n")[0])
@@ -326,9 +471,31 @@ def build_parser() -> argparse.ArgumentParser:
 
     o = sub.add_parser("operator", help="publish commands from a device source")
     _common(o)
-    o.add_argument("--device", default="scripted", choices=["scripted"])
+    o.add_argument(
+        "--device",
+        default="scripted",
+        choices=["scripted", "mocap", "emg", "teleop"],
+        help="scripted: the spine's demo operator; mocap: CoP locomotion + mode "
+        "switch; emg: tele-impedance stiffness; teleop: mocap + EMG + motion planner",
+    )
     o.add_argument("--source", default="synthetic", choices=["live", "replay", "synthetic"])
-    o.add_argument("--file", default=None)
+    o.add_argument("--file", default=None, help="replay file (mocap: C3D/BVH/MVNX; emg: C3D/CSV)")
+    o.add_argument("--format", default=None, choices=["c3d", "bvh", "mvnx"])
+    o.add_argument("--speed", type=float, default=1.0, help="replay speed factor")
+    o.add_argument("--script", default=None, help="synthetic mocap script: lean | arms")
+    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--port", type=int, default=9763, help="live mocap: Xsens MVN UDP port")
+    o.add_argument("--host", default="127.0.0.1", help="live mocap: address to bind")
+    o.add_argument(
+        "--emg-source",
+        default=None,
+        choices=["live", "replay", "synthetic"],
+        help="teleop: the EMG source (none: no tele-impedance)",
+    )
+    o.add_argument("--emg-file", default=None)
+    o.add_argument("--channels", default="EMG4,EMG5", help="EMG channels: BICEPS,TRICEPS")
+    o.add_argument("--calibration", default=None, help="EMG calibration JSON (hitl calibrate emg)")
+    o.add_argument("--myo-address", default=None)
     o.add_argument("--duration", type=float, default=None)
     o.add_argument("--rate", type=float, default=100.0)
     o.add_argument("--realtime-factor", type=float, default=1.0)
@@ -346,6 +513,45 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--timeout", type=float, default=300.0)
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=cmd_demo)
+
+    c = sub.add_parser("cop", help="CoP, CoM and virtual torques of a mocap file, per frame")
+    c.add_argument("file")
+    c.add_argument("--format", choices=["c3d", "bvh", "mvnx"], default=None)
+    c.add_argument("--out", default="cop.csv")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_cop)
+
+    e = sub.add_parser("emg", help="envelopes, co-contraction and stiffness of an EMG file")
+    e.add_argument("file")
+    e.add_argument("--channels", default="EMG4,EMG5", help="BICEPS,TRICEPS channel names")
+    e.add_argument("--out", default="stiffness.csv")
+    e.add_argument("--kinematics", action="store_true", help="full Eq. 4.4 model from markers")
+    e.add_argument("--zero-phase", action="store_true", help="offline zero-phase filtering")
+    e.add_argument("--calibration", default=None)
+    e.set_defaults(func=cmd_emg)
+
+    cal = sub.add_parser("calibrate", help="per-user calibrations")
+    csub = cal.add_subparsers(dest="what", required=True)
+    ce = csub.add_parser("emg", help="rest and MVC per muscle -> calibration JSON")
+    ce.add_argument("--source", choices=["replay", "synthetic"], default="replay")
+    ce.add_argument("--file", default=None)
+    ce.add_argument("--channels", default="EMG4,EMG5")
+    ce.add_argument("--rest", type=float, nargs=2, metavar=("T0", "T1"))
+    ce.add_argument(
+        "--mvc",
+        type=float,
+        nargs=2,
+        action="append",
+        default=[],
+        metavar=("T0", "T1"),
+        help="one window per muscle (biceps, then triceps)",
+    )
+    ce.add_argument("--out", default="emg_calibration.json")
+    ce.set_defaults(func=cmd_calibrate_emg)
+    ct = csub.add_parser("tele-impedance", help="scale K_syn to measured endpoint stiffness")
+    ct.add_argument("--measurements", required=True, help="JSON: [{q, a_cc, K}, ...]")
+    ct.add_argument("--out", default="tele_impedance.json")
+    ct.set_defaults(func=cmd_calibrate_tele_impedance)
 
     pr = sub.add_parser("probe", help="checks of the controller")
     psub = pr.add_subparsers(dest="probe", required=True)

@@ -17,6 +17,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from hitl import messages as m
 from hitl.bus import Bus
 from hitl.clock import RateLoop, WallClock
@@ -48,6 +50,7 @@ class OperatorNode:
         self._stop = threading.Event()
         self._pubs: dict[str, Any] = {}
         self._ee_sub = bus.subscribe_latest("state", "ee_pose")
+        self._base_sub = bus.subscribe_latest("state", "base_pose")
         self._clocks: queue.Queue[Any] = queue.Queue()
         if self.cfg.lockstep:
             bus.subscribe_callback(f"hitl/{bus.robot}/state/clock", self._clocks.put)
@@ -78,6 +81,18 @@ class OperatorNode:
         self.published[stream] = self.published.get(stream, 0) + 1
 
     def _observe(self) -> None:
+        b = self._base_sub.try_recv()
+        if b is not None:
+            try:
+                bm = m.decode(b.payload.to_bytes(), "geometry_msgs/msg/PoseStamped")
+                q = bm.pose.orientation
+                yaw = float(np.arctan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y**2 + q.z**2)))
+                for d in self.devices:
+                    ob = getattr(d, "observe_base", None)
+                    if ob is not None:
+                        ob(bm.pose.position.x, bm.pose.position.y, yaw)
+            except Exception:  # noqa: BLE001 - bad feedback is ignored
+                pass
         s = self._ee_sub.try_recv()
         if s is None:
             return
