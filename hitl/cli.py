@@ -189,11 +189,34 @@ def make_devices(args: argparse.Namespace) -> list[Any]:
     raise SystemExit(f"hitl operator: unknown device {args.device!r}")
 
 
+def operator_views(sink: fb.RerunSink, devices: list[Any]) -> list[Any]:
+    """Rerun views of the operator's devices (mocap: CoP and support polygon; EMG: envelopes,
+    a_cc and the human stiffness ellipsoid)."""
+    from devices.emg.device import EmgDevice
+    from devices.emg.viz import EmgViz
+    from devices.mocap.devices import _MocapDevice
+    from devices.mocap.viz import MocapViz
+    from devices.teleop import TeleopOperator
+
+    views: list[Any] = []
+    for d in devices:
+        parts = [d.mocap, d.emg] if isinstance(d, TeleopOperator) else [d]
+        hand = d.mocap if isinstance(d, TeleopOperator) else None
+        for p in parts:
+            if isinstance(p, _MocapDevice):
+                views.append(MocapViz(sink, p))
+            elif isinstance(p, EmgDevice):
+                views.append(EmgViz(sink, p, hand=hand))
+    return views
+
+
 def cmd_operator(args: argparse.Namespace) -> int:
     from hitl.bus import Bus
     from hitl.operator import OperatorConfig, OperatorNode
 
     devices = make_devices(args)
+    sink = fb.RerunSink(fb.options_from_args(args), app_id="hitl-operator")
+    views = operator_views(sink, devices) if sink.enabled else []
     bus = Bus(busmod.config_from_args(args, role="operator"), robot=args.robot, node=args.node)
     node = OperatorNode(
         bus,
@@ -201,6 +224,7 @@ def cmd_operator(args: argparse.Namespace) -> int:
         OperatorConfig(
             rate_hz=args.rate, lockstep=args.lockstep, realtime_factor=args.realtime_factor
         ),
+        feedback=views,
     )
 
     def _sig(*_: Any) -> None:
@@ -225,6 +249,7 @@ def cmd_operator(args: argparse.Namespace) -> int:
         for d in devices:
             d.disconnect()
         bus.close()
+        sink.close()
     print(json.dumps({"published": node.published}), flush=True)
     return 0
 

@@ -52,21 +52,32 @@ def options_from_args(args: Any) -> RerunOptions:
 
 
 def default_blueprint() -> rrb.Blueprint:
-    """The live view and the exported recordings share this blueprint."""
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(name="MOCA", origin="world"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(name="F_ext (N)", origin="plots/force"),
-                rrb.TimeSeriesView(name="stiffness diagonal (N/m)", origin="plots/stiffness"),
-                rrb.TimeSeriesView(name="base velocity (m/s, rad/s)", origin="plots/base_velocity"),
-                rrb.TimeSeriesView(name="EE tracking error (m)", origin="plots/tracking"),
-                rrb.TimeSeriesView(name="mode / status", origin="plots/status"),
-            ),
-            column_shares=[3, 2],
+    """The live view and the exported recordings share this blueprint: a robot tab (MOCA in
+    3-D, forces, stiffness, base velocity, tracking, status) and an operator tab (skeleton,
+    CoP, support polygon and dead-zone; virtual torques; EMG and co-contraction)."""
+    robot = rrb.Horizontal(
+        rrb.Spatial3DView(name="MOCA", origin="world"),
+        rrb.Vertical(
+            rrb.TimeSeriesView(name="F_ext (N)", origin="plots/force"),
+            rrb.TimeSeriesView(name="stiffness diagonal (N/m)", origin="plots/stiffness"),
+            rrb.TimeSeriesView(name="base velocity (m/s, rad/s)", origin="plots/base_velocity"),
+            rrb.TimeSeriesView(name="EE tracking error (m)", origin="plots/tracking"),
+            rrb.TimeSeriesView(name="mode / status", origin="plots/status"),
         ),
-        collapse_panels=True,
+        column_shares=[3, 2],
+        name="robot",
     )
+    operator = rrb.Horizontal(
+        rrb.Spatial3DView(name="operator", origin="operator"),
+        rrb.Vertical(
+            rrb.TimeSeriesView(name="CoP, ΔC_P (m), τ_v (N)", origin="plots/operator"),
+            rrb.TimeSeriesView(name="EMG, a_cc, human stiffness", origin="plots/emg"),
+            rrb.TimeSeriesView(name="scenario", origin="plots/scenario"),
+        ),
+        column_shares=[3, 2],
+        name="operator",
+    )
+    return rrb.Blueprint(rrb.Tabs(robot, operator), collapse_panels=True)
 
 
 class RerunSink:

@@ -38,10 +38,15 @@ class OperatorNode:
     """Publishes device commands; tracks the robot's liveliness and state."""
 
     def __init__(
-        self, bus: Bus, devices: Sequence[Any], config: OperatorConfig | None = None
+        self,
+        bus: Bus,
+        devices: Sequence[Any],
+        config: OperatorConfig | None = None,
+        feedback: Sequence[Any] = (),
     ) -> None:
         self.bus = bus
         self.devices = list(devices)
+        self.feedback = list(feedback)  # objects with log(t): the operator's Rerun views
         self.cfg = config or OperatorConfig()
         self.published: dict[str, int] = {}
         self.robot_alive = threading.Event()
@@ -113,6 +118,8 @@ class OperatorNode:
         for d in self.devices:
             for out in d.poll(t):
                 self.publish(_restamp(out.command, t))
+        for f in self.feedback:
+            f.log(t)
 
     @property
     def finished(self) -> bool:

@@ -137,7 +137,7 @@ class RobotViz:
                         centers=[s.ee_pos],
                         quaternions=[q],
                         colors=[col],
-                        fill_mode="wireframe",
+                        fill_mode="majorwireframe",
                     ),
                 )
         self._n += 1

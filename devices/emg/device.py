@@ -79,6 +79,7 @@ class EmgDevice(Device):
         self.last_envelope = np.zeros(2)
         self.last_activation = np.zeros(2)
         self.last_a_cc = 0.0
+        self.last_raw: FloatArray | None = None
         self.last_stiffness = self.shaper.k_bounds[0] * np.eye(3)
         self._last_sample_t = -np.inf
 
@@ -125,6 +126,7 @@ class EmgDevice(Device):
             out.append(DeviceOutput("stiffness", self.shaper.command(K, tick)))
             self._next_tick = tick + dt
         if len(ts):
+            self.last_raw = np.asarray(x, float)[-1].copy()
             self.last_envelope, self.last_activation = env[-1], act[-1]
             self.last_a_cc = float(acc[-1])
             self._last_sample_t = float(ts[-1])

@@ -54,6 +54,7 @@ class _MocapDevice(Device):
         self.pipeline = CopPipeline(self.config)
         self.modes = ModeSwitchDetector(self.mode_config)
         self.last_result: CopResult | None = None
+        self._last_keypoints: dict[str, FloatArray] | None = None
 
     @property
     def hand_in_shoulder(self) -> FloatArray | None:
@@ -61,6 +62,7 @@ class _MocapDevice(Device):
         return self.modes.hand_in_shoulder
 
     def _process(self, t_frame: float, kp: dict[str, FloatArray], stamp: float) -> list:
+        self._last_keypoints = kp
         try:
             result = self.pipeline.update(t_frame, kp)
         except ValueError:

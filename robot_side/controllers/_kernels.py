@@ -16,6 +16,35 @@ from numba import njit
 _CACHE = True
 
 
+@njit(cache=_CACHE)
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of ``a`` is finite (no NaN, no Inf)."""
+    for x in a.flat:
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit(cache=_CACHE)
+def is_rotation(R: np.ndarray, tol: float) -> bool:
+    """Whether the 3x3 R is finite, orthonormal (|RRᵀ − I| ≤ tol entrywise) and det R > 0."""
+    for i in range(3):
+        for j in range(3):
+            if not math.isfinite(R[i, j]):
+                return False
+            s = 0.0
+            for k in range(3):
+                s += R[i, k] * R[j, k]
+            if abs(s - (1.0 if i == j else 0.0)) > tol:
+                return False
+    det = (
+        R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    )
+    return det > 0.0
+
+
 @njit(cache=_CACHE, fastmath=False)
 def log3(R: np.ndarray) -> np.ndarray:
     """SO(3) logarithm: the rotation vector w (rad) with exp([w]x) = R. Robust near 0 and π."""
@@ -121,12 +150,12 @@ def whole_body_torque(
     if has_ff:
         jbar_vd = Minv @ (Jm.T @ (Lam @ v_d))
         cj = np.empty(n)
-        if mobile:
-            for i in range(3):
+        Cr = np.ascontiguousarray(C[3:, 3:])
+        jr = np.ascontiguousarray(jbar_vd[off:])
+        for i in range(3):
+            if mobile:
                 cj[i] = d_adm[i] * jbar_vd[i]
-            cj[3:] = C[3:, 3:] @ jbar_vd[3:]
-        else:
-            cj[:] = C[3:, 3:] @ jbar_vd
+        cj[off:] = Cr @ jr
         dJm = np.empty((6, n))
         dJm[:, :] = dJ[:, 3 - off :]
         F = F + Lam @ (a_d + JMinv @ cj - dJm @ jbar_vd)
