@@ -117,9 +117,6 @@ class Publisher:
     def put(self, msg: Any) -> int:
         return self.put_bytes(m.encode(msg))
 
-    def matching(self) -> bool:
-        return bool(self._pub.matching_status.matching)
-
     def undeclare(self) -> None:
         self._pub.undeclare()
 

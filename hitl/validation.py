@@ -119,7 +119,8 @@ class CommandIntake:
         try:
             seq, source = m.decode_attachment(attachment)
         except Exception as exc:  # noqa: BLE001 - any malformed attachment is a rejection
-            return self._reject(Rejected("no_attachment", str(exc)))
+            self._reject(Rejected("no_attachment", str(exc)))
+            return None
         try:
             parser = _PARSERS.get(stream)
             if parser is None:
@@ -133,9 +134,11 @@ class CommandIntake:
             self._check_order(stream, source, seq)
             self._check_stale(command)
         except Rejected as r:
-            return self._reject(r)
+            self._reject(r)
+            return None
         except Exception as exc:  # noqa: BLE001 - defensive: never crash the robot loop
-            return self._reject(Rejected("invalid", repr(exc)))
+            self._reject(Rejected("invalid", repr(exc)))
+            return None
         self._last_seq[(stream, source)] = seq
         self.accepted += 1
         return command
@@ -155,7 +158,6 @@ class CommandIntake:
     def _reject(self, r: Rejected) -> None:
         self.rejected.add(r.reason)
         self.last_error = str(r)
-        return None
 
 
 # ------------------------------------------------------------------ per-type parsers
