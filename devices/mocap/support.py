@@ -144,6 +144,9 @@ class ContactDetector:
 
     height_threshold: float = 0.03
     speed_threshold: float = 0.5
+    floor_relax: float = 0.02
+    """m/s: the floor estimate (a running minimum) rises at most this fast, so one glitch
+    below the floor (a marker dip) does not make every later stance look airborne."""
     _min_z: dict[str, float] = field(default_factory=dict)
     _last: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
@@ -153,9 +156,12 @@ class ContactDetector:
         for i, q in enumerate(points):
             x, y, z = float(q[0]), float(q[1]), float(q[2])
             key = f"{name}{i}"
-            z0 = min(self._min_z.get(key, z), z)
-            self._min_z[key] = z0
             last = self._last.get(key)
+            prev = self._min_z.get(key, z)
+            if last is not None and t > last[0]:
+                prev += self.floor_relax * (t - last[0])
+            z0 = min(prev, z)
+            self._min_z[key] = z0
             speed = 0.0
             if last is not None and t > last[0]:
                 speed = math.hypot(x - last[1], y - last[2]) / (t - last[0])
