@@ -353,12 +353,15 @@ def _last_json(text: str) -> Any:
 def cmd_probe_stiffness(args: argparse.Namespace) -> int:
     from robot_side.probe import parse_k, probe_stiffness
 
+    sink = fb.RerunSink(fb.options_from_args(args), app_id="hitl-probe")
     try:
         k = parse_k(args.k)
-        r = probe_stiffness(k)
+        r = probe_stiffness(k, sink=sink)
     except ValueError as exc:
         print(f"hitl probe stiffness: {exc}", file=sys.stderr)
         return 2
+    finally:
+        sink.close()
     if args.json:
         print(
             json.dumps(
@@ -589,6 +592,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="3 diagonal or 9 row-major values (N/m)",
     )
     ps.add_argument("--json", action="store_true")
+    fb.add_cli_flags(ps)
     ps.set_defaults(func=cmd_probe_stiffness)
     return p
 

@@ -10,6 +10,7 @@ squares from f_i = K d_i: K = F Dᵀ (D Dᵀ)⁻¹, then symmetrized.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -52,11 +53,13 @@ def probe_stiffness(
     settle: float = 1.5,
     rotational: float = 50.0,
     scene: str = "empty",
+    sink: Any | None = None,
 ) -> ProbeResult:
     """Identify the rendered translational stiffness for the commanded 3x3 ``k3`` (N/m).
 
     Each probe force is sized to displace the EE by about ``displacement`` (m) and held for
-    ``settle`` s of simulation time.
+    ``settle`` s of simulation time. ``sink`` (a :class:`hitl.feedback.RerunSink`) records the
+    probe in Rerun every 10 ms.
     """
     k3 = np.asarray(k3, dtype=np.float64)
     if k3.shape != (3, 3) or not np.allclose(k3, k3.T) or np.linalg.eigvalsh(k3)[0] <= 0:
@@ -67,9 +70,24 @@ def probe_stiffness(
     cfg = RobotConfig(scene=scene, base_locked=True, impedance=ImpedanceConfig(k_default=K))
     core = RobotCore(cfg)
     core.ctrl.set_stiffness(K)
-    core.run(0.5)
+    viz = None
+    if sink is not None and sink.enabled:
+        from robot_side.viz import RobotViz
+
+        viz = RobotViz(sink, core.world)
+
+    def run(seconds: float) -> None:
+        if viz is None:
+            core.run(seconds)
+            return
+        for k in range(int(round(seconds * core.cfg.rate_hz))):
+            core.tick()
+            if k % 10 == 0:
+                viz.log(core.snapshot())
+
+    run(0.5)
     core.reset_equilibrium()
-    core.run(0.5)
+    run(0.5)
     p0 = core.snapshot().ee_pos
     forces, disps = [], []
     for d in DIRECTIONS:
@@ -78,11 +96,11 @@ def probe_stiffness(
         for sign in (1.0, -1.0):
             f = sign * mag * u
             core.world.apply_ee_wrench(f)
-            core.run(settle)
+            run(settle)
             forces.append(f)
             disps.append(core.snapshot().ee_pos - p0)
         core.world.apply_ee_wrench(np.zeros(3))
-        core.run(settle * 0.5)
+        run(settle * 0.5)
     Fm = np.array(forces).T
     Dm = np.array(disps).T
     Km = Fm @ Dm.T @ np.linalg.inv(Dm @ Dm.T)
