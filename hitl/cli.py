@@ -472,6 +472,19 @@ def cmd_calibrate_tele_impedance(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_scenario(args: argparse.Namespace) -> int:
+    """Issue 4's manipulation scenarios in MuJoCo (door opening, drilling), JSON summary."""
+    from robot_side import scenarios
+
+    save = args.save if not args.headless else None
+    if args.scenario == "door":
+        out = scenarios.run_door(args.k, not args.arm_only, save)
+    else:
+        out = scenarios.run_drill(args.k, args.whole_body, save)
+    print(json.dumps(out, indent=2))
+    return 0
+
+
 # ---------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hitl", description=__doc__.split("\n")[0])
@@ -580,6 +593,18 @@ def build_parser() -> argparse.ArgumentParser:
     ct.add_argument("--measurements", required=True, help="JSON: [{q, a_cc, K}, ...]")
     ct.add_argument("--out", default="tele_impedance.json")
     ct.set_defaults(func=cmd_calibrate_tele_impedance)
+
+    sc = sub.add_parser("scenario", help="manipulation scenarios: door opening, drilling")
+    ssub = sc.add_subparsers(dest="scenario", required=True)
+    sd = ssub.add_parser("door", help="open a closet door (0.5 m pull in 5 s, hold 2 s)")
+    sd.add_argument("--k", choices=["directional", "soft", "stiff"], default="directional")
+    sd.add_argument("--arm-only", action="store_true", help="lock the base (arm-only control)")
+    sr = ssub.add_parser("drill", help="push a 2 kg drill into a wall along y")
+    sr.add_argument("--k", choices=["soft", "stiff"], default="soft")
+    sr.add_argument("--whole-body", action="store_true", help="let the base move (admittance)")
+    for q in (sd, sr):
+        fb.add_cli_flags(q)
+        q.set_defaults(func=cmd_scenario)
 
     pr = sub.add_parser("probe", help="checks of the controller")
     psub = pr.add_subparsers(dest="probe", required=True)

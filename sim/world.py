@@ -13,6 +13,13 @@ Stepping uses ``mj_step2`` followed by ``mj_step1`` so that, between calls to :m
 positions, velocities and kinematics (site poses) all describe the *current* state, and the
 controls you set are applied at the next step. The F/T sensor is an acceleration-stage sensor: its
 value is the one computed during the last step (for the state 1 ms earlier).
+
+Scenario support (issue 4 §6, ``sim/SCENARIOS.md``): scenes ``door`` and ``drill``; a scene may
+declare graspable bodies, for which :func:`build_spec` adds inactive hand welds that
+:meth:`SimWorld.grasp` activates at the current relative pose; joint, geometry and contact
+queries (:meth:`SimWorld.door_angle`, :meth:`SimWorld.min_distance`,
+:meth:`SimWorld.watch_contacts`). Constraint and contact forces are only valid right after
+``mj_step2``, so the grasp force and the contact watches are captured there.
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ from sim import MOCA_MJCF, SCENES_DIR
 SCENES: dict[str, Path] = {
     "empty": SCENES_DIR / "empty.xml",
     "table": SCENES_DIR / "table.xml",
+    "door": SCENES_DIR / "door.xml",
+    "drill": SCENES_DIR / "drill.xml",
 }
 #: Controlled robot joints in q/v order.
 ROBOT_JOINTS: tuple[str, ...] = (
@@ -44,6 +53,14 @@ ARM_ACTUATORS: tuple[str, ...] = tuple(f"panda_tau{i}" for i in range(1, 8))
 HAND_ACTUATOR: str = "hand"
 #: Equality constraints added by :func:`build_spec` to hold the base (inactive by default).
 BASE_LOCKS: tuple[str, ...] = ("lock_base_x", "lock_base_y", "lock_base_yaw")
+#: Name of the scene's ``<custom><text>`` that lists its graspable bodies (space-separated).
+GRASPABLE_TEXT: str = "graspable"
+#: Prefix of the inactive hand weld that :func:`build_spec` adds for each graspable body.
+GRASP_PREFIX: str = "grasp_"
+#: The robot body that grasps (welds are between it and the object).
+HAND_BODY: str = "hand"
+#: solref of the grasp welds: 5 ms time constant, critically damped (like the base locks).
+GRASP_SOLREF: tuple[float, float] = (0.005, 1.0)
 
 
 def build_spec(scene: str | Path = "table") -> mujoco.MjSpec:
@@ -52,7 +69,11 @@ def build_spec(scene: str | Path = "table") -> mujoco.MjSpec:
     ``scene`` is a name in :data:`SCENES` or a path to a scene MJCF (without robot). The
     robot's physics options (timestep 1 ms, implicitfast, autoreset disabled) are copied to
     the scene, and three inactive joint equalities ``lock_base_*`` are added for
-    :meth:`SimWorld.lock_base`.
+    :meth:`SimWorld.lock_base`. For every body the scene lists in its custom text
+    ``graspable`` (``<custom><text name="graspable" data="door_handle drill"/></custom>``), an
+    inactive weld ``grasp_<body>`` between ``hand`` and that body is added for
+    :meth:`SimWorld.grasp` (equalities must exist at compile time; their relative pose is set
+    when the grasp happens).
     """
     path = SCENES.get(str(scene), Path(scene))
     spec = mujoco.MjSpec.from_file(str(path))
@@ -74,7 +95,32 @@ def build_spec(scene: str | Path = "table") -> mujoco.MjSpec:
             data=[0.0] * 12,
             solref=[0.005, 1.0],
         )
+    for body in graspable_bodies(spec):
+        spec.add_equality(
+            name=GRASP_PREFIX + body,
+            type=mujoco.mjtEq.mjEQ_WELD,
+            name1=HAND_BODY,
+            name2=body,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            active=0,
+            # anchor 0, relpose set by SimWorld.grasp (a non-zero quaternion keeps MuJoCo from
+            # computing it at qpos0), torquescale 1
+            data=[0.0] * 6 + [1.0, 0.0, 0.0, 0.0, 1.0] + [0.0],
+            solref=list(GRASP_SOLREF),
+        )
     return spec
+
+
+def graspable_bodies(spec: mujoco.MjSpec) -> tuple[str, ...]:
+    """Bodies the scene declares graspable in its ``graspable`` custom text (may be empty)."""
+    for text in spec.texts:
+        if text.name == GRASPABLE_TEXT:
+            names = tuple(text.data.split())
+            for n in names:
+                if spec.body(n) is None:
+                    raise ValueError(f"graspable body {n!r} is not in the scene")
+            return names
+    return ()
 
 
 def build_model(scene: str | Path = "table") -> mujoco.MjModel:
@@ -128,6 +174,67 @@ def _contiguous(idx: np.ndarray) -> slice | np.ndarray:
     return idx
 
 
+class ContactWatch:
+    """Contacts between two geom sets, updated by :meth:`SimWorld.step` after every step.
+
+    ``force``: net contact force [N] (world frame) that set B applied to set A in the last
+    step; ``count``: number of contacts then. ``peak`` [N] and ``steps_in_contact``
+    accumulate until :meth:`take` returns and resets them; ``ever`` stays True once any
+    contact happened (until :meth:`clear`).
+    """
+
+    def __init__(self, geoms_a: np.ndarray, geoms_b: np.ndarray) -> None:
+        self.a = frozenset(int(g) for g in geoms_a)
+        self.b = frozenset(int(g) for g in geoms_b)
+        self.force = np.zeros(3)
+        self.count = 0
+        self.peak = 0.0
+        self.steps_in_contact = 0
+        self.ever = False
+        self._f6 = np.zeros(6)
+
+    def clear(self) -> None:
+        self.force[:] = 0.0
+        self.count = 0
+        self.peak = 0.0
+        self.steps_in_contact = 0
+        self.ever = False
+
+    def take(self) -> tuple[float, int]:
+        """(peak force magnitude [N], steps with contact) since the last call; then reset."""
+        out = (self.peak, self.steps_in_contact)
+        self.peak = 0.0
+        self.steps_in_contact = 0
+        return out
+
+    def update(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """Recompute from the contact list and ``efc_force`` of the step just solved."""
+        total = self.force
+        total[:] = 0.0
+        n = 0
+        a, b = self.a, self.b
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom[0]), int(c.geom[1])
+            if g1 in a and g2 in b:
+                sign = -1.0  # mj_contactForce is the force on geom2 from geom1: A is geom1
+            elif g2 in a and g1 in b:
+                sign = 1.0
+            else:
+                continue
+            if c.efc_address < 0:  # excluded or beyond margin: no force
+                continue
+            mujoco.mj_contactForce(m, d, i, self._f6)
+            frame = c.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), two tangents
+            total += sign * (frame.T @ self._f6[:3])
+            n += 1
+        self.count = n
+        if n:
+            self.steps_in_contact += 1
+            self.ever = True
+            self.peak = max(self.peak, float(np.linalg.norm(total)))
+
+
 class SimWorld:
     """MuJoCo model + data of MOCA in a scene, with the robot's command and sensing interface.
 
@@ -175,6 +282,24 @@ class SimWorld:
         self._ee_wrench = np.zeros(6)
         self._ee_wrench_on = False
         self._xfrc = self.data.xfrc_applied[self._hand_body]
+        #: graspable body name -> id of its (inactive until grasped) hand weld
+        self.grasp_welds: dict[str, int] = {}
+        for e in range(m.neq):
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_EQUALITY, e) or ""
+            if name.startswith(GRASP_PREFIX) and m.eq_type[e] == mujoco.mjtEq.mjEQ_WELD:
+                self.grasp_welds[name[len(GRASP_PREFIX) :]] = e
+        self.grasped: str | None = None
+        self._grasp_eq = -1
+        rows_of = {
+            mujoco.mjtEq.mjEQ_CONNECT: 3,
+            mujoco.mjtEq.mjEQ_WELD: 6,
+            mujoco.mjtEq.mjEQ_JOINT: 1,
+            mujoco.mjtEq.mjEQ_TENDON: 1,
+        }
+        #: efc rows of each equality when active (-1: variable, e.g. flex; no grasp force then)
+        self._eq_rows = [rows_of.get(mujoco.mjtEq(int(t)), -1) for t in m.eq_type]
+        self._grasp_force = np.zeros(3)
+        self._watches: list[ContactWatch] = []
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -197,6 +322,13 @@ class SimWorld:
         self._ee_wrench[:] = 0.0
         self._ee_wrench_on = False
         d.eq_active[self._locks] = 0
+        for e in self.grasp_welds.values():
+            d.eq_active[e] = 0
+        self.grasped = None
+        self._grasp_eq = -1
+        self._grasp_force[:] = 0.0
+        for watch in self._watches:
+            watch.clear()
         mujoco.mj_forward(m, d)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -330,6 +462,163 @@ class SimWorld:
         self._xfrc[:3] = f
         self._xfrc[3:] = self._ee_wrench[3:] + np.cross(r, f)
 
+    # ----------------------------------------------------------- grasp, scene
+    def grasp(self, body: str) -> None:
+        """Weld the hand to ``body`` at their current relative pose (nothing jumps).
+
+        ``body`` must be declared graspable by the scene (see :func:`build_spec`). The weld's
+        relative pose (``eq_data``: anchor 0, body's position and orientation in the hand
+        frame, torquescale 1) is set from the current kinematics, then the weld is activated;
+        from then on it is a stiff soft constraint (solref :data:`GRASP_SOLREF`) between two
+        bodies with their full dynamics. One grasp at a time: grasping another body releases
+        the first.
+        """
+        if body not in self.grasp_welds:
+            raise KeyError(f"{body!r} is not graspable in this scene ({sorted(self.grasp_welds)})")
+        if self.grasped is not None:
+            self.release()
+        m, d = self.model, self.data
+        e = self.grasp_welds[body]
+        b1, b2 = int(m.eq_obj1id[e]), int(m.eq_obj2id[e])
+        R1 = d.xmat[b1].reshape(3, 3)
+        q1_inv = np.zeros(4)
+        rel = np.zeros(4)
+        mujoco.mju_negQuat(q1_inv, d.xquat[b1])
+        mujoco.mju_mulQuat(rel, q1_inv, d.xquat[b2])
+        data = m.eq_data[e]
+        data[:] = 0.0
+        data[3:6] = R1.T @ (d.xpos[b2] - d.xpos[b1])
+        data[6:10] = rel
+        data[10] = 1.0
+        d.eq_active[e] = 1
+        self.grasped = body
+        self._grasp_eq = e if min(self._eq_rows[:e], default=0) > 0 else -1
+        self._grasp_force[:] = 0.0
+        mujoco.mj_forward(m, d)
+
+    def release(self) -> None:
+        """Deactivate the grasp weld (no-op if nothing is grasped)."""
+        if self.grasped is None:
+            return
+        self.data.eq_active[self.grasp_welds[self.grasped]] = 0
+        self.grasped = None
+        self._grasp_eq = -1
+        self._grasp_force[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def grasp_force(self) -> np.ndarray:
+        """(3,) force [N] the grasped object applied to the hand through the weld in the last
+        step, world frame (zero when nothing is grasped).
+
+        It is the weld's constraint force: the weld's three position rows are world-frame
+        (residual = hand point - object point), so their ``efc_force`` is the force on the
+        hand (body 1). Same sign convention as :meth:`ft_wrench_world` (the environment acting
+        on the robot). Captured right after ``mj_step2``, because ``mj_step1`` rebuilds the
+        constraint arrays.
+        """
+        return self._grasp_force.copy()
+
+    def _capture_grasp_force(self) -> None:
+        # equality rows come first in the efc arrays, in equality-id order, only for active
+        # equalities; the weld's first three rows are its position rows
+        d = self.data
+        active = d.eq_active
+        off = 0
+        for i in range(self._grasp_eq):
+            if active[i]:
+                off += self._eq_rows[i]
+        self._grasp_force[:] = d.efc_force[off : off + 3]
+
+    def joint_position(self, name: str) -> float:
+        """Position of the 1-DoF joint ``name`` [rad or m] (e.g. ``door_hinge``)."""
+        m = self.model
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise KeyError(f"joint {name!r} not in the model")
+        return float(self.data.qpos[m.jnt_qposadr[j]])
+
+    def joint_velocity(self, name: str) -> float:
+        """Velocity of the 1-DoF joint ``name`` [rad/s or m/s]."""
+        m = self.model
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise KeyError(f"joint {name!r} not in the model")
+        return float(self.data.qvel[m.jnt_dofadr[j]])
+
+    def joint_anchor_axis(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) [m] of joint ``name``'s anchor and its unit axis (3,) (copies)."""
+        j = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise KeyError(f"joint {name!r} not in the model")
+        return self.data.xanchor[j].copy(), self.data.xaxis[j].copy()
+
+    def door_angle(self, joint: str = "door_hinge") -> float:
+        """Opening angle of the door hinge [rad] (0 closed, > 0 open)."""
+        return self.joint_position(joint)
+
+    def body_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) [m] and rotation matrix (3, 3) of body ``name`` (copies)."""
+        b = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if b < 0:
+            raise KeyError(f"body {name!r} not in the model")
+        d = self.data
+        return d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
+
+    def site_position(self, name: str) -> np.ndarray:
+        """World position (3,) [m] of site ``name`` (copy)."""
+        s = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if s < 0:
+            raise KeyError(f"site {name!r} not in the model")
+        return self.data.site_xpos[s].copy()
+
+    def body_geoms(self, name: str, subtree: bool = False) -> np.ndarray:
+        """Ids of the collision geoms (contype or conaffinity non-zero) of body ``name``.
+
+        ``subtree=True`` includes all descendant bodies (e.g. the door with its handle);
+        ``False`` only the body itself (e.g. ``base``: the chassis and wheels, not the arm).
+        """
+        m = self.model
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+        if b < 0:
+            raise KeyError(f"body {name!r} not in the model")
+        bodies = {b}
+        if subtree:
+            for i in range(b + 1, m.nbody):
+                if int(m.body_parentid[i]) in bodies:
+                    bodies.add(i)
+        ids = [
+            g
+            for g in range(m.ngeom)
+            if int(m.geom_bodyid[g]) in bodies and (m.geom_contype[g] or m.geom_conaffinity[g])
+        ]
+        return np.array(ids, dtype=np.int64)
+
+    def min_distance(self, geoms_a: np.ndarray, geoms_b: np.ndarray, distmax: float = 1.0) -> float:
+        """Smallest signed distance [m] between two geom sets (< 0: penetration).
+
+        Uses ``mj_geomDistance`` on every pair; pairs farther than ``distmax`` count as
+        ``distmax`` (so the result is at most ``distmax``).
+        """
+        m, d = self.model, self.data
+        best = float(distmax)
+        for a in geoms_a:
+            for b in geoms_b:
+                best = min(best, float(mujoco.mj_geomDistance(m, d, int(a), int(b), distmax, None)))
+        return best
+
+    def watch_contacts(self, geoms_a: np.ndarray, geoms_b: np.ndarray) -> ContactWatch:
+        """Monitor the contacts between geom sets A and B at every physics step.
+
+        Returns a :class:`ContactWatch` updated right after each ``mj_step2`` (contact forces
+        are only valid then: ``mj_step1`` rebuilds the contact list): the net contact force B
+        applies to A in the last step (world frame, N), the number of contacts, and the peak
+        force magnitude and contact-step count since the watch's last :meth:`ContactWatch.take`.
+        Costs a loop over the contact list per step while any watch exists.
+        """
+        watch = ContactWatch(geoms_a, geoms_b)
+        self._watches.append(watch)
+        return watch
+
     # ---------------------------------------------------------------- stepping
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps (1 ms each) with the current controls."""
@@ -338,4 +627,8 @@ class SimWorld:
             if self._ee_wrench_on:
                 self._update_xfrc()
             mujoco.mj_step2(m, d)
+            if self._grasp_eq >= 0:
+                self._capture_grasp_force()
+            for watch in self._watches:
+                watch.update(m, d)
             mujoco.mj_step1(m, d)
