@@ -258,8 +258,11 @@ def cmd_operator(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     """Robot and operator as two OS processes over Zenoh on loopback; writes the .rrd."""
     endpoint = busmod.free_endpoint()
-    out = Path(args.out)
+    out = Path(args.save or args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    viewer = ["--spawn"] if args.spawn else []
+    if args.rerun_url:
+        viewer = ["--rerun-url", args.rerun_url]
     tmp = Path(tempfile.mkdtemp(prefix="hitl-demo-"))
     summary_file = tmp / "robot_summary.json"
     py = [sys.executable, "-m", "hitl.cli"]
@@ -270,8 +273,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             "robot",
             "--listen",
             endpoint,
-            "--save",
-            str(out),
+            *(["--headless"] if args.headless else ["--save", str(out)] + viewer),
             "--duration",
             str(args.duration + 1.0),
             "--summary-json",

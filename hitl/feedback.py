@@ -103,13 +103,16 @@ class RerunSink:
             return
         self.rec = rr.RecordingStream(app_id, recording_id=recording_id)
         bp = default_blueprint()
+        sinks: list[Any] = []
+        if options.spawn:
+            rr.spawn(connect=False)  # a viewer process listening on the default gRPC port
+            sinks.append(rr.GrpcSink())
+        elif options.url:
+            sinks.append(rr.GrpcSink(options.url))
         if options.save:
             Path(options.save).parent.mkdir(parents=True, exist_ok=True)
-            self.rec.save(options.save, default_blueprint=bp)
-        elif options.url:
-            self.rec.connect_grpc(options.url, default_blueprint=bp)
-        elif options.spawn:
-            self.rec.spawn(default_blueprint=bp)
+            sinks.append(rr.FileSink(options.save))
+        self.rec.set_sinks(*sinks, default_blueprint=bp)
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
     # --------------------------------------------------------------- static
@@ -173,7 +176,13 @@ class RerunSink:
         if self.rec is None:
             return
         self.flush()
-        self.rec.flush()
+        # a dead viewer must not hang the process: bounded flush, then drop the sinks
+        try:
+            self.rec.flush(timeout_sec=5.0)
+        except RuntimeError as exc:  # an unreachable viewer: the file sink is still written
+            import sys
+
+            print(f"hitl: Rerun viewer unreachable, live view dropped ({exc})", file=sys.stderr)
         self.rec.disconnect()
         self.rec = None
 
