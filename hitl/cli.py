@@ -232,6 +232,23 @@ def cmd_operator(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGTERM, _sig)
     signal.signal(signal.SIGINT, _sig)
+    from hitl.record.cli import recorder_for
+    from hitl.record.recorder import RecordingError
+
+    try:
+        meta = {
+            "command": "operator",
+            "device": args.device,
+            "source": args.source,
+            "file": args.file,
+            "clock": "lockstep" if args.lockstep else "realtime",
+        }
+        meta.update(json.loads(args.record_meta) if args.record_meta else {})
+        rec = recorder_for(args, bus, meta)
+    except RecordingError as exc:
+        print(f"hitl operator: {exc}", file=sys.stderr)
+        bus.close()
+        return 2
     if not node.robot_alive.wait(args.wait_robot):
         print(
             f"hitl operator: no robot alive on the bus after {args.wait_robot:g} s "
@@ -239,6 +256,8 @@ def cmd_operator(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
+        if rec is not None:
+            rec.stop()
         bus.close()
         return 2
     for d in devices:
@@ -248,6 +267,8 @@ def cmd_operator(args: argparse.Namespace) -> int:
     finally:
         for d in devices:
             d.disconnect()
+        if rec is not None:
+            rec.stop()
         bus.close()
         sink.close()
     print(json.dumps({"published": node.published}), flush=True)
@@ -255,8 +276,38 @@ def cmd_operator(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- demo
+def cmd_demo_replay(args: argparse.Namespace) -> int:
+    """``hitl demo --replay SESSION.mcap``: the recorded operator against a fresh robot."""
+    from hitl.record.cli import run_with_robot
+
+    if not Path(args.replay).is_file():
+        raise FileNotFoundError(f"session not found: {args.replay}")
+    out = Path(args.save or args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    res = run_with_robot(
+        args.replay,
+        lockstep=args.lockstep,
+        save=None if args.headless else str(out),
+        record=args.record,
+    )
+    if res["returncode"] != 0 or res["robot"] is None:
+        print(res.get("robot_output", ""), file=sys.stderr)
+        return 1
+    summary = res["robot"]
+    print(
+        f"hitl demo --replay: base drove {summary['base_travel_m']:.2f} m, EE tracking RMS "
+        f"{summary['tracking_error_rms_m'] * 1e3:.1f} mm, {summary['messages_accepted']} commands "
+        f"accepted, {sum(summary['messages_rejected'].values())} rejected; wrote {out}"
+    )
+    if args.json:
+        print(json.dumps({**summary, "replay": res["replay"], "rrd": str(out)}, indent=2))
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     """Robot and operator as two OS processes over Zenoh on loopback; writes the .rrd."""
+    if args.replay:
+        return cmd_demo_replay(args)
     endpoint = busmod.free_endpoint()
     out = Path(args.save or args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -301,6 +352,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
             "--duration",
             str(args.duration),
             *timing,
+            *(
+                [
+                    "--record",
+                    args.record,
+                    "--record-meta",
+                    json.dumps({"scene": "table", "base_start": [-1.0, 0.0, 0.0], "demo": True}),
+                ]
+                if args.record
+                else []
+            ),
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -539,6 +600,10 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--channels", default="EMG4,EMG5", help="EMG channels: BICEPS,TRICEPS")
     o.add_argument("--calibration", default=None, help="EMG calibration JSON (hitl calibrate emg)")
     o.add_argument("--myo-address", default=None)
+    from hitl.record.cli import add_record_flag, register
+
+    add_record_flag(o)
+    o.add_argument("--record-meta", default=None, help=argparse.SUPPRESS)
     o.add_argument("--duration", type=float, default=None)
     o.add_argument("--rate", type=float, default=100.0)
     o.add_argument("--realtime-factor", type=float, default=1.0)
@@ -555,6 +620,13 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--lockstep", action="store_true")
     d.add_argument("--timeout", type=float, default=300.0)
     d.add_argument("--json", action="store_true")
+    d.add_argument(
+        "--replay",
+        metavar="SESSION.mcap",
+        default=None,
+        help="replay a recorded operator (e.g. recordings/demo/session.mcap)",
+    )
+    add_record_flag(d)
     d.set_defaults(func=cmd_demo)
 
     c = sub.add_parser("cop", help="CoP, CoM and virtual torques of a mocap file, per frame")
@@ -607,6 +679,8 @@ def build_parser() -> argparse.ArgumentParser:
     for q in (sd, sr):
         fb.add_cli_flags(q)
         q.set_defaults(func=cmd_scenario)
+
+    register(sub)  # record, replay (hitl.record)
 
     pr = sub.add_parser("probe", help="checks of the controller")
     psub = pr.add_subparsers(dest="probe", required=True)

@@ -71,6 +71,20 @@ class Session:
         s = self.metadata.get(sc.META_STATS, {})
         return json.loads(s["config"]) if "config" in s else {}
 
+    def model_mismatch(self) -> str:
+        """Empty if the recording's robot model (sha256 of sim/models/moca.xml) is the one here
+        now, else a warning to show (a replay then drives a different robot)."""
+        rec = self.metadata.get(sc.META_MODEL, {}).get("sha256")
+        if rec is None or not sc.MODEL_FILE.is_file():
+            return ""
+        now = sc.sha256_file(sc.MODEL_FILE)
+        if rec == now:
+            return ""
+        return (
+            f"{self.path} was recorded with another robot model "
+            f"(sha256 {rec[:12]}..., now {now[:12]}...)"
+        )
+
     def select(
         self,
         kind: str | None = None,

@@ -159,7 +159,10 @@ class SessionWriter:
             self._writer.add_metadata(sc.META_SOFTWARE, sc.software_versions())
             self._file.flush()
         except OSError as exc:
-            self._file.close()
+            try:
+                self._file.close()
+            except OSError:
+                pass
             raise RecordingError(f"cannot write {self.path}: {exc.strerror or exc}") from exc
 
     # ------------------------------------------------------------ channels
@@ -233,6 +236,16 @@ class SessionWriter:
         if self.cfg.fsync:
             os.fsync(self._file.fileno())
 
+    def abandon(self) -> None:
+        """Close the file as it is (after a write error): what reached the disk stays readable
+        up to its last complete chunk."""
+        if not self.closed:
+            try:
+                self._file.close()
+            except OSError:
+                pass
+            self.closed = True
+
     def close(self, extra_stats: dict[str, Any] | None = None) -> RecorderStats:
         """Write the last chunk, the ``hitl.stats`` metadata and the summary; close the file."""
         if self.closed:
@@ -284,8 +297,10 @@ class Recorder:
         session: dict[str, Any] | None = None,
         config: RecorderConfig | None = None,
         key_expr: str | None = None,
+        owns_bus: bool = False,
     ) -> None:
         self.bus = bus
+        self.owns_bus = owns_bus
         self.cfg = config or RecorderConfig()
         session = {"robot": bus.robot, **(session or {})}
         self.file = SessionWriter(path, session, self.cfg)
@@ -299,6 +314,18 @@ class Recorder:
         self.dropped = 0
         self.error: BaseException | None = None
         self.received = 0
+        self._target = -1
+        self._reached = threading.Event()
+
+    def wait_for(self, n: int, timeout: float) -> bool:
+        """Block until ``n`` samples have been received (True) or ``timeout`` s passed."""
+        self._target = n
+        if self.received >= n:
+            return True
+        self._reached.clear()
+        if self.received >= n:
+            return True
+        return self._reached.wait(timeout)
 
     @property
     def stats(self) -> RecorderStats:
@@ -320,6 +347,8 @@ class Recorder:
             )
         )
         self.received += 1
+        if self.received == self._target:
+            self._reached.set()
 
     def start(self) -> Recorder:
         self._thread = threading.Thread(target=self._run, name="hitl-recorder", daemon=True)
@@ -370,9 +399,27 @@ class Recorder:
         if self._thread is not None:
             self._thread.join()
             self._thread = None
-        if self.error is not None:
-            raise RecordingError(f"recording {self.path} failed: {self.error}") from self.error
-        return self.file.close({"dropped": self.dropped, **(extra_stats or {})})
+        try:
+            if self.error is not None:
+                self.file.abandon()
+                raise RecordingError(f"recording {self.path} failed: {self.error}") from self.error
+            return self.file.close({"dropped": self.dropped, **(extra_stats or {})})
+        finally:
+            if self.owns_bus:
+                self.bus.close()
+
+    def wait_for_robot(self, timeout: float) -> bool:
+        """Block until the robot's liveliness token is on the bus (True) or ``timeout`` s."""
+        import zenoh
+
+        seen = threading.Event()
+        sub = self.bus.subscribe_liveliness(
+            "robot", lambda s: seen.set() if s.kind == zenoh.SampleKind.PUT else None
+        )
+        try:
+            return seen.wait(timeout)
+        finally:
+            sub.undeclare()
 
     def __enter__(self) -> Recorder:
         return self.start()
