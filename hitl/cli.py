@@ -90,11 +90,14 @@ class _TrackingStats:
         self.errors: list[float] = []
         self.first = None
         self.last = None
+        self.last_active = None
 
     def add(self, s: Any) -> None:
         if self.first is None:
             self.first = s
         self.last = s
+        if s.mode.value != "hold":
+            self.last_active = s
         if s.mode.value == "manipulation":
             self.errors.append(float(np.linalg.norm(s.ee_pos - s.ee_target_pos)))
 
@@ -128,6 +131,14 @@ class _TrackingStats:
             "final_k_rendered_diag": [
                 round(float(x), 1) for x in np.diag(core.ctrl.stiffness.current)
             ],
+            # the rendered stiffness in the last state before any safe hold (the operator's
+            # last word; after it stops, the watchdog holds the robot compliantly)
+            "active_k_rendered_diag": (
+                [round(float(x), 1) for x in np.diag(self.last_active.k_rendered)]
+                if self.last_active is not None
+                else None
+            ),
+            "active_mode": self.last_active.mode.value if self.last_active is not None else None,
             "stiffness_clipped": core.ctrl.clipped_count,
             "mujoco_warnings": core.world.warnings(),
         }
@@ -389,7 +400,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(
         "hitl demo: base drove {base_travel_m:.2f} m, EE tracking RMS {e:.1f} mm (max {m:.1f} mm), "
         "loop {loop_rate_hz:.0f} Hz, {messages_accepted} commands accepted, {rej} rejected, "
-        "final K diag {final_k_rendered_diag}; wrote {rrd}".format(
+        "K diag at the end of the script {active_k_rendered_diag}; wrote {rrd}".format(
             e=summary["tracking_error_rms_m"] * 1e3,
             m=summary["tracking_error_max_m"] * 1e3,
             rej=sum(summary["messages_rejected"].values()),

@@ -149,7 +149,7 @@ def test_two_processes_recorded_walk_drives_the_base_forward(spawn, endpoint):
     summary = json.loads(out[out.index("{") :])
     dx, dy, _ = summary["base_displacement_m"]
     assert dx > 0.05 and abs(dy) < 0.3 * dx
-    assert summary["final_mode"] == "locomotion"
+    assert summary["active_mode"] == "locomotion"  # (a safe hold may follow the replay's end)
     assert summary["messages_rejected"] == {}
     orc, oout = op.wait(60)
     assert orc == 0, oout

@@ -110,7 +110,9 @@ def test_demo_two_processes_write_a_valid_rrd(tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     summary = json.loads(p.stdout[p.stdout.index("{") :])
     assert summary["base_travel_m"] > 0.95  # the base drove (at least) 1 m
-    assert summary["final_k_rendered_diag"][0] == 2000.0  # soft → stiff along x
+    # soft → stiff along x (the last state before the watchdog's hold, once the script ends)
+    assert summary["active_k_rendered_diag"][0] == 2000.0
+    assert summary["active_mode"] == "manipulation"
     assert summary["messages_rejected"] == {}
     assert summary["operator"]["published"]["pose"] > 1000
     assert all(v == 0 for v in summary["mujoco_warnings"].values())
