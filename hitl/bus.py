@@ -3,8 +3,10 @@
 Defaults (documented in the README): every process is a Zenoh ``peer`` with multicast
 scouting off, so the default says who listens where: the robot listens on
 ``tcp/127.0.0.1:7447`` and the other processes connect there. The transport lease is short
-(1 s, keep-alive 4 per lease) so that a dead peer's liveliness token disappears quickly; the
-robot's command watchdog (100 ms) fires well before it.
+(500 ms, keep-alive 4 per lease, i.e. one every 125 ms; Zenoh's own default is 10 s) so that a
+dead or frozen peer's liveliness token disappears within half a second; the robot's command
+watchdog (100 ms of the robot's clock) fires well before it. A killed process closes its TCP
+link, and its token goes at once.
 """
 
 from __future__ import annotations
@@ -21,7 +23,10 @@ from hitl import keys
 from hitl import messages as m
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-DEFAULT_LEASE_MS = 1000
+DEFAULT_LEASE_MS = 500
+"""Transport lease (ms): a peer silent for this long is dropped (its liveliness goes)."""
+DEFAULT_KEEP_ALIVE = 4
+"""Keep-alive messages per lease."""
 
 
 @dataclass(slots=True)
@@ -33,6 +38,7 @@ class BusConfig:
     listen: list[str] = field(default_factory=list)
     config_file: str | None = None
     lease_ms: int = DEFAULT_LEASE_MS
+    keep_alive: int = DEFAULT_KEEP_ALIVE
     multicast: bool = False
 
     def to_zenoh(self) -> zenoh.Config:
@@ -45,6 +51,7 @@ class BusConfig:
         if not self.config_file:
             conf.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast))
             conf.insert_json5("transport/link/tx/lease", str(int(self.lease_ms)))
+            conf.insert_json5("transport/link/tx/keep_alive", str(int(self.keep_alive)))
         return conf
 
     @staticmethod
@@ -169,7 +176,7 @@ class Bus:
         self, node: str | None, callback: Callable[[zenoh.Sample], None], *, history: bool = True
     ) -> Any:
         """Calls back with PUT when a node's token appears and DELETE when it goes away."""
-        k = keys.alive(self.robot, node) if node else keys.key(self.robot, "alive", "*")
+        k = keys.alive(self.robot, node) if node else keys.all_of(self.robot, "alive")
         sub = self.session.liveliness().declare_subscriber(k, callback, history=history)
         self._subscribers.append(sub)
         return sub

@@ -52,6 +52,7 @@ class OperatorNode:
         self.robot_alive = threading.Event()
         self.robot_lost = threading.Event()
         self.robot_lost_at: float | None = None
+        self.robot_losses = 0
         self._stop = threading.Event()
         self._pubs: dict[str, Any] = {}
         self._ee_sub = bus.subscribe_latest("state", "ee_pose")
@@ -64,17 +65,29 @@ class OperatorNode:
         bus.subscribe_liveliness("robot", self._on_robot_liveliness)
 
     def _on_robot_liveliness(self, sample: Any) -> None:
+        """The robot's liveliness token came or went (Zenoh thread). A loss is reported on
+        stderr (and a return after a loss); the operator keeps running either way."""
+        import sys
+        import time
+
         import zenoh
 
         if sample.kind == zenoh.SampleKind.PUT:
+            if self.robot_lost.is_set():
+                print(f"hitl operator: robot back ({sample.key_expr})", file=sys.stderr, flush=True)
             self.robot_alive.set()
             self.robot_lost.clear()
         else:
-            import time
-
             self.robot_lost_at = time.monotonic()
             self.robot_lost.set()
             self.robot_alive.clear()
+            self.robot_losses += 1
+            print(
+                f"hitl operator: robot lost ({sample.key_expr} gone); still running, "
+                "waiting for it to come back",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def publish(self, command: Command) -> None:
         stream, msg = encode_command(command)
@@ -129,6 +142,9 @@ class OperatorNode:
         self._stop.set()
 
     def run(self, duration: float | None = None) -> None:
+        from hitl.validation import warm_codecs
+
+        warm_codecs()  # else the first commands go out tens of ms after their stamp: stale
         if self.cfg.lockstep:
             self._run_lockstep(duration)
             return
@@ -139,6 +155,7 @@ class OperatorNode:
             t0 = t if t0 is None else t0
             if duration is not None and t - t0 > duration:
                 break
+            self._observe()  # stamp with the robot time seen now, not at the last poll
             self.step(self.robot_time if self.robot_time > 0 else t - t0)
             if self.finished:
                 break

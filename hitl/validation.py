@@ -49,7 +49,11 @@ class IntakeLimits:
     the room the robot may work in, not the arm's reach. max_base_force: N (each of x, y);
     max_base_torque: N m; max_twist: m/s and rad/s; max_stiffness_entry: N/m (a sanity bound
     far above the clipping bounds, against absurd inputs); stale_after: s of the robot's clock
-    (None: no staleness check).
+    (None: no staleness check; a stamp more than this ahead of the robot's clock is rejected
+    too, as ``future``). max_pose_speed (m/s) and max_pose_rotation_speed (rad/s): the speed a
+    pose target may imply against the previous accepted one of the same source,
+    ‖Δp‖ ≤ v_max · max(Δt, rate_window) (Δt from the stamps; ``rate_window`` s keeps stamps
+    that arrive close together from reading as infinite speeds), rejected as ``rate``.
     """
 
     area_min: tuple[float, float, float] = (-20.0, -20.0, 0.0)
@@ -60,6 +64,9 @@ class IntakeLimits:
     max_twist_angular: float = 4.0
     max_stiffness_entry: float = 1e6
     stale_after: float | None = None
+    max_pose_speed: float = 2.0
+    max_pose_rotation_speed: float = 4.0
+    rate_window: float = 0.05
 
 
 def _finite(*arrays: np.ndarray | float) -> None:
@@ -112,7 +119,10 @@ class CommandIntake:
     rejected: RejectionCounter = field(default_factory=RejectionCounter)
     accepted: int = 0
     last_error: str = ""
+    last_source: str = ""
+    """Source id of the last accepted command (from its attachment)."""
     _last_seq: dict[tuple[str, str], int] = field(default_factory=dict)
+    _last_pose: dict[str, PoseCommand] = field(default_factory=dict)
 
     def accept(self, stream: str, payload: bytes, attachment: bytes | None) -> Command | None:
         """The validated command, or None (rejected and counted). Never raises."""
@@ -133,6 +143,8 @@ class CommandIntake:
             command = fn(msg, self.limits)
             self._check_order(stream, source, seq)
             self._check_stale(command)
+            if isinstance(command, PoseCommand):
+                self._check_pose_rate(source, command)
         except Rejected as r:
             self._reject(r)
             return None
@@ -140,8 +152,33 @@ class CommandIntake:
             self._reject(Rejected("invalid", repr(exc)))
             return None
         self._last_seq[(stream, source)] = seq
+        self.last_source = source
+        if isinstance(command, PoseCommand):
+            self._last_pose[source] = command
         self.accepted += 1
         return command
+
+    def forget_source(self, source: str) -> None:
+        """Drop what is remembered of ``source`` (its sequence numbers, its last pose): a node
+        that left the bus and comes back (same id, new session) starts again at sequence 1."""
+        for key in [k for k in self._last_seq if k[1] == source]:
+            del self._last_seq[key]
+        self._last_pose.pop(source, None)
+
+    def _check_pose_rate(self, source: str, cmd: PoseCommand) -> None:
+        prev = self._last_pose.get(source)
+        if prev is None:
+            return
+        lim = self.limits
+        dt = max(cmd.stamp - prev.stamp, lim.rate_window)
+        dp = float(np.linalg.norm(cmd.position - prev.position))
+        # rotation angle between the two unit quaternions
+        dq = min(1.0, abs(float(np.dot(cmd.quaternion, prev.quaternion))))
+        dth = 2.0 * float(np.arccos(dq))
+        if dp > lim.max_pose_speed * dt or dth > lim.max_pose_rotation_speed * dt:
+            raise Rejected(
+                "rate", f"pose target moves {dp:.3f} m, {dth:.3f} rad in {dt * 1e3:.0f} ms"
+            )
 
     def _check_order(self, stream: str, source: str, seq: int) -> None:
         last = self._last_seq.get((stream, source))
@@ -154,6 +191,8 @@ class CommandIntake:
         age = self.clock() - command.stamp
         if age > self.limits.stale_after:
             raise Rejected("stale", f"{age * 1e3:.0f} ms old")
+        if -age > self.limits.stale_after:
+            raise Rejected("future", f"stamped {-age * 1e3:.0f} ms ahead of the robot's clock")
 
     def _reject(self, r: Rejected) -> None:
         self.rejected.add(r.reason)
@@ -223,6 +262,30 @@ _PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
     "hand": ("hitl_msgs/msg/HandCommand", _hand),
     "mode": ("hitl_msgs/msg/Mode", _mode),
 }
+
+
+def warm_codecs() -> None:
+    """Encode and decode one message of every command type (and the clock and its ack) once.
+
+    rosbags generates a type's CDR (de)serializer on its first use, which takes tens of ms per
+    type: a process that did it inside its loop would send its first commands that much after
+    their stamp, and the robot would reject them as stale. Call this before the loop."""
+    samples: tuple[Command, ...] = (
+        PoseCommand(np.array([0.5, 0.0, 0.5]), np.array([0.0, 0.0, 0.0, 1.0])),
+        TwistCommand(np.zeros(3), np.zeros(3)),
+        StiffnessCommand(100.0 * np.eye(6)),
+        BaseWrenchCommand(np.zeros(2)),
+        HandCommand(0.0),
+        ModeCommand(Mode.IDLE),
+    )
+    intake = CommandIntake()
+    for cmd in samples:
+        stream, msg = encode_command(cmd)
+        intake.accept(stream, m.encode(msg), m.encode_attachment(1, "warm"))
+    m.decode(m.encode(m.clock_ack(0.0, "warm")), "hitl_msgs/msg/ClockAck")
+    m.decode(m.encode(m.clock(0.0)), "rosgraph_msgs/msg/Clock")
+    pose = m.pose_stamped(0.0, "world", np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))
+    m.decode(m.encode(pose), "geometry_msgs/msg/PoseStamped")
 
 
 def encode_command(command: Command) -> tuple[str, Any]:

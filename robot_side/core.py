@@ -25,13 +25,16 @@ from hitl.commands import (
     TwistCommand,
 )
 from robot_side import modes
+from robot_side.controllers._kernels import all_finite
 from robot_side.controllers.base_admittance import AdmittanceParams, BaseAdmittance
+from robot_side.controllers.stiffness import StiffnessBounds, clip_stiffness
 from robot_side.controllers.whole_body_impedance import (
     ControlOutput,
     ImpedanceConfig,
     WholeBodyImpedance,
     default_stiffness,
 )
+from robot_side.limits import LimitsConfig, OutputLimits
 from robot_side.model import MocaModel
 from sim.world import SimWorld
 
@@ -75,6 +78,11 @@ class RobotConfig:
     base_locked: bool = False
     initial_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Start pose of the base in the world (x m, y m, yaw rad)."""
+    # --- safety (robot_side/limits.py, robot_side/safety.py; see robot_side/SAFETY.md) ---
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    """Output limits: joint-limit margin, EE speed per mode, singularity, base speed/accel."""
+    hold_stiffness_max: tuple[float, float] = (400.0, 20.0)
+    """Hold: the stiffness target's eigenvalues are capped at (N/m, Nm/rad): compliant."""
 
 
 @dataclass(slots=True)
@@ -87,7 +95,7 @@ class RobotSnapshot:
     v: F
     tau: F
     base_pose: F  # (x, y, yaw)
-    base_velocity_cmd: F  # (vx, vy, wz) base frame, from the admittance
+    base_velocity_cmd: F  # (vx, vy, wz) base frame: the admittance's, after the base limits
     ee_pos: F
     ee_rot: F
     ee_twist: F  # (6,) world
@@ -111,6 +119,16 @@ class RobotCore:
         self.world = world or SimWorld(scene=self.cfg.scene)
         self.model = model or MocaModel.from_mjcf()
         self.ctrl = WholeBodyImpedance(self.cfg.impedance)
+        # safety hook: output limits inside the controller and on the base command
+        self.limits = OutputLimits(
+            self.model, self.ctrl.cfg, self.cfg.limits, dt=1.0 / self.cfg.rate_hz
+        )
+        self.limits.set_mode(self.cfg.initial_mode.value)
+        self.ctrl.limits = self.limits
+        self.v_base_out = np.zeros(3)  # base command after the limits (base frame)
+        self._vb_prev = np.zeros(3)  # measured base velocity at the last tick (world)
+        self._ab = np.zeros(3)  # its finite-difference acceleration (world)
+        self._ff_on = False
         self.admittance = BaseAdmittance(self.cfg.admittance)
         self.dt = 1.0 / self.cfg.rate_hz
         self.mode = self.cfg.initial_mode
@@ -155,7 +173,7 @@ class RobotCore:
 
     def _update_mobility(self) -> None:
         self.ctrl.mobile = modes.uses_whole_body(self.mode) and not self.cfg.base_locked
-        if self.mode is Mode.LOCOMOTION:
+        if self.mode in (Mode.LOCOMOTION, Mode.HOLD):
             # arm equilibrium fixed in the base frame
             yaw = self.world.q[2]
             Rb = rot_z(yaw)
@@ -179,7 +197,7 @@ class RobotCore:
                 )
         elif isinstance(command, StiffnessCommand):
             self.k_commanded = command.stiffness
-            if self.mode is not Mode.LOCOMOTION:
+            if self.mode not in (Mode.LOCOMOTION, Mode.HOLD):
                 self.ctrl.set_stiffness(command.stiffness)
         elif isinstance(command, BaseWrenchCommand):
             self.base_cmd = np.array([command.force[0], command.force[1], command.torque_z])
@@ -199,6 +217,9 @@ class RobotCore:
             self.ctrl.set_stiffness(self.cfg.locomotion_stiffness)
         elif mode is Mode.MANIPULATION:
             self.ctrl.set_stiffness(self.k_commanded)
+        elif mode is Mode.HOLD:  # safety hook
+            self._enter_hold()
+        self.limits.set_mode(mode.value)  # safety hook
         self.reset_equilibrium()
         return True
 
@@ -212,6 +233,7 @@ class RobotCore:
             Rb = rot_z(q[2])
             pb = np.array([q[0], q[1], 0.0])
             self.ctrl.set_pose_target(pb + Rb @ self._loco_offset[0], Rb @ self._loco_offset[1])
+        self._hold_hook(v)  # safety hook
         out = self.ctrl.compute(self.model, q, v, self.dt)
         w.set_arm_torque(out.tau_arm)
         if self.tick_count % self.cfg.admittance_every == 0:
@@ -236,12 +258,49 @@ class RobotCore:
         if self.cfg.base_locked:
             tx = ty = tz = 0.0
         self.tau_v[0], self.tau_v[1], self.tau_v[2] = tx, ty, tz
-        vb = self.admittance.step(self.tau_v, h)
-        self.v_base_cmd = vb.copy()
+        self.v_base_cmd = self.admittance.step(self.tau_v, h).copy()
+        # safety hook: base speed/acceleration limits; in hold a ramp to 0 at a_max
+        hold = self.mode is Mode.HOLD
+        vb = self.limits.limit_base(self.v_base_cmd, h, hold)
+        self.v_base_out[:] = vb
+        if hold or not all_finite(self.v_base_cmd):
+            # re-engaging starts the admittance from the base's (ramped) command; a state
+            # poisoned by a non-finite input restarts from it too
+            self.admittance.v[:] = vb
         self._v_world[0] = c * vb[0] - s * vb[1]
         self._v_world[1] = s * vb[0] + c * vb[1]
         self._v_world[2] = vb[2]
         self.world.set_base_velocity(self._v_world)
+
+    def _enter_hold(self) -> None:
+        """Safety hook of request_mode(HOLD): compliant stiffness, base-motion memory."""
+        self.ctrl.set_stiffness(self.hold_stiffness())
+        self._vb_prev[:] = self.world.v[:3]
+
+    def _hold_hook(self, v: F) -> None:
+        """Hold: the arm rides with the decelerating base. The equilibrium sits on its
+        base-fixed point (no filter lag), and the arm's inertial coupling to the base's
+        acceleration a_b (world, from the measured base velocity) is fed forward,
+        τ_ff = M_rb a_b (M_rb: the arm-base block of the full inertia matrix)."""
+        if self.mode is Mode.HOLD:
+            vp, a = self._vb_prev, self._ab
+            self.ctrl.snap_equilibrium()
+            np.subtract(v[:3], vp, out=a)
+            a *= 1.0 / self.dt
+            np.dot(self.model.M[3:, :3], a, out=self.ctrl.tau_feedforward)
+            vp[:] = v[:3]
+            self._ff_on = True
+        elif self._ff_on:
+            self.ctrl.tau_feedforward[:] = 0.0
+            self._ff_on = False
+
+    def hold_stiffness(self) -> F:
+        """The hold's stiffness: the current target with its eigenvalues capped at
+        ``hold_stiffness_max`` (a softer one is kept)."""
+        kt, kr = self.cfg.hold_stiffness_max
+        lo_t, lo_r = self.ctrl.cfg.bounds.translational[0], self.ctrl.cfg.bounds.rotational[0]
+        bounds = StiffnessBounds(translational=(lo_t, kt), rotational=(lo_r, kr))
+        return clip_stiffness(self.ctrl.stiffness.target, bounds)[0]
 
     def run(self, seconds: float) -> None:
         for _ in range(int(round(seconds * self.cfg.rate_hz))):
@@ -264,7 +323,7 @@ class RobotCore:
             v=v,
             tau=tau,
             base_pose=q[:3].copy(),
-            base_velocity_cmd=self.v_base_cmd.copy(),
+            base_velocity_cmd=self.v_base_out.copy(),
             ee_pos=self.model.ee_pos.copy(),
             ee_rot=self.model.ee_rot.copy(),
             ee_twist=self.model.J @ v,

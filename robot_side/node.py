@@ -7,13 +7,31 @@ loop rate, overruns and rejections, and (optionally) Rerun feedback.
 
 Time: real time on the wall clock by default (``realtime_factor`` scales it); in lockstep the
 robot owns a simulation clock, publishes it on ``state/clock`` every input period, and steps
-past time t only once every expected source has acknowledged t on ``cmd/ack``.
+past time t only once every expected source has acknowledged t on ``cmd/ack``. A lockstep
+source whose liveliness is lost, or that does not answer within ``ack_timeout``, is no longer
+waited for (the robot goes on, in hold, on simulation time) until it acknowledges again.
+
+Safety (:mod:`robot_side.safety`): every validated command goes through the
+:class:`~robot_side.safety.SafetySupervisor`, which runs the command watchdog on the robot's
+clock and follows the liveliness of ``hitl/<robot>/alive/*``. Commands older than the core's
+``command_timeout`` are rejected as ``stale`` at the intake.
+
+Timing: each real-time tick's lateness and duration are kept in :class:`TickTiming`
+(preallocated histograms, no allocation per tick); the status stream reports the loop rate,
+overruns, deadline misses, the longest tick since the last status, rejections by reason and
+the watchdog's state. The cyclic garbage collector is frozen after start-up and disabled in the
+loop (``gc_disable``); a young-generation collection runs once per ``gc_every`` s right after a
+state publication (where the tick has slack).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import gc
+import math
 import threading
+import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,8 +43,9 @@ from hitl.bus import Bus
 from hitl.clock import RateLoop, SimClock, WallClock
 from hitl.commands import Mode, ModeCommand
 from hitl.validation import CommandIntake, IntakeLimits
-from robot_side.core import RobotCore, RobotSnapshot, rot_to_quat
+from robot_side.core import RobotConfig, RobotCore, RobotSnapshot, rot_to_quat
 from robot_side.model import JOINT_NAMES
+from robot_side.safety import SafetyConfig, SafetySupervisor
 
 SETPOINT_STREAMS = ("pose", "twist", "stiffness", "base_wrench", "hand")
 EVENT_STREAMS = ("mode",)
@@ -46,6 +65,17 @@ class NodeConfig:
     ack_timeout: float = 10.0
     feedback_every: int = 3  # log every 3rd state to Rerun (about 33 Hz)
     limits: IntakeLimits = field(default_factory=IntakeLimits)
+    """Intake bounds; ``stale_after`` None means: the core's ``command_timeout``."""
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    gc_freeze: bool = True
+    """gc.freeze() after start-up: the start-up objects are never scanned again."""
+    gc_disable: bool = True
+    """No automatic collection in the loop; a young-generation one every ``gc_every`` s."""
+    gc_every: float = 1.0
+    spin: float = 2e-4
+    flush_per_tick: int = 2
+    """State messages encoded and sent per real-time tick (the snapshot is every 10 ticks)."""
+    """s of wall time the real-time loop busy-waits before each deadline (the rest sleeps)."""
 
 
 class RobotNode:
@@ -62,7 +92,12 @@ class RobotNode:
         self.bus = bus
         self.cfg = config or NodeConfig()
         self.feedback = feedback
-        self.intake = CommandIntake(limits=self.cfg.limits, clock=lambda: self.core.time)
+        limits = self.cfg.limits
+        if limits.stale_after is None:
+            limits = dataclasses.replace(limits, stale_after=core.cfg.command_timeout)
+        self.intake = CommandIntake(limits=limits, clock=lambda: self.core.time)
+        self.safety = SafetySupervisor(core, self.cfg.safety, self.intake, robot_node=bus.node)
+        self.timing = TickTiming(1.0 / core.cfg.rate_hz)
         self._setpoint_subs = {s: bus.subscribe_latest("cmd", s) for s in SETPOINT_STREAMS}
         self._event_subs = {s: bus.subscribe_events("cmd", s) for s in EVENT_STREAMS}
         self._pubs = {
@@ -84,14 +119,17 @@ class RobotNode:
         self._clock_pub = bus.publisher("state", "clock", block=True)
         self._acks: dict[str, float] = {}
         self._ack_cv = threading.Condition()
+        self._unresponsive: set[str] = set()  # lockstep sources not waited for (lost, timed out)
         if self.cfg.lockstep:
             bus.subscribe_callback(f"hitl/{bus.robot}/cmd/ack", self._on_ack)
+        bus.subscribe_liveliness(None, self._on_liveliness)
         self._stop = threading.Event()
         self.received = 0
         self.state_published = 0
         self.ack_timeouts = 0
         self.loop: RateLoop | None = None
         self._mode_seen = len(core.mode_events)
+        self._outbox: deque[tuple[Any, Any]] = deque()
         self._rate_window: list[float] = []
         self.loop_rate_hz = 0.0
 
@@ -106,7 +144,23 @@ class RobotNode:
             self._acks[msg.source] = max(
                 self._acks.get(msg.source, -1.0), m.time_to_stamp(msg.header.stamp)
             )
+            self._unresponsive.discard(msg.source)
             self._ack_cv.notify_all()
+
+    def _on_liveliness(self, sample: Any) -> None:
+        """Liveliness of ``hitl/<robot>/alive/<node>`` (Zenoh thread)."""
+        import zenoh
+
+        try:
+            node = str(sample.key_expr).rsplit("/", 1)[-1]
+            alive = sample.kind == zenoh.SampleKind.PUT
+        except Exception:  # noqa: BLE001 - a malformed sample is ignored
+            return
+        self.safety.on_liveliness(node, alive)
+        if not alive:
+            with self._ack_cv:
+                self._unresponsive.add(node)
+                self._ack_cv.notify_all()
 
     def drain(self) -> int:
         """Take every pending command through validation into the core. Returns how many."""
@@ -128,67 +182,130 @@ class RobotNode:
         self.received += 1
         if cmd is None:
             return 0
-        self.core.apply(cmd)
+        self.safety.take(cmd, self.intake.last_source)
         return 1
 
     # --------------------------------------------------------------- output
     def publish_state(self) -> RobotSnapshot:
+        """Take a snapshot and publish all of it now."""
+        s = self.stage_state()
+        self.flush(len(self._outbox))
+        return s
+
+    def stage_state(self) -> RobotSnapshot:
+        """Take a snapshot; its messages are queued and go out with :meth:`flush` over the
+        next ticks (the real-time loop sends ``flush_per_tick`` a tick, EE pose first, so no
+        tick carries all the encoding). Mode events go out at once."""
+        self.flush(len(self._outbox))  # whatever is left of the last snapshot first
         s = self.core.snapshot()
-        t = s.t
-        p = self._pubs
-        p["joints"].put(m.joint_state(t, list(JOINT_NAMES), s.q, s.v, s.tau))
-        bq = rot_to_quat(_rz(s.base_pose[2]))
-        p["base_pose"].put(
-            m.pose_stamped(t, "world", np.array([s.base_pose[0], s.base_pose[1], 0.0]), bq)
-        )
-        p["base_twist"].put(
-            m.twist_stamped(
-                t,
-                "base",
-                np.array([*s.base_velocity_cmd[:2], 0.0]),
-                np.array([0.0, 0.0, s.base_velocity_cmd[2]]),
-            )
-        )
-        p["ee_pose"].put(m.pose_stamped(t, "world", s.ee_pos, rot_to_quat(s.ee_rot)))
-        p["ee_target"].put(
-            m.pose_stamped(t, "world", s.ee_target_pos, rot_to_quat(s.ee_target_rot))
-        )
-        p["ee_twist"].put(m.twist_stamped(t, "world", s.ee_twist[:3], s.ee_twist[3:]))
-        p["wrench"].put(m.wrench_stamped(t, "world", s.wrench[:3], s.wrench[3:]))
-        p["stiffness_commanded"].put(m.stiffness(t, "world", s.k_commanded))
-        p["stiffness_rendered"].put(m.stiffness(t, "world", s.k_rendered))
-        p["status"].put(self._status(t))
         while self._mode_seen < len(self.core.mode_events):
             te, mode, reason = self.core.mode_events[self._mode_seen]
             self._mode_pub.put(m.mode(te, mode.value, reason))
             self._mode_seen += 1
+        self._outbox.extend(self._messages(s))
         self.state_published += 1
         if self.feedback is not None and self.state_published % self.cfg.feedback_every == 0:
-            self.feedback.log(
-                s,
-                {
-                    "rejected": float(self.intake.rejected.total),
-                    "overruns": float(self.loop.stats.overruns if self.loop else 0),
-                },
-            )
+            self.feedback.log(s, self.extra())
         return s
+
+    def _messages(self, s: RobotSnapshot) -> tuple[tuple[Any, Any], ...]:
+        """(publisher, message) of every state stream for snapshot ``s``, EE pose first."""
+        t = s.t
+        p = self._pubs
+        bq = rot_to_quat(_rz(s.base_pose[2]))
+        return (
+            (p["ee_pose"], m.pose_stamped(t, "world", s.ee_pos, rot_to_quat(s.ee_rot))),
+            (p["joints"], m.joint_state(t, list(JOINT_NAMES), s.q, s.v, s.tau)),
+            (
+                p["base_pose"],
+                m.pose_stamped(t, "world", np.array([s.base_pose[0], s.base_pose[1], 0.0]), bq),
+            ),
+            (
+                p["base_twist"],
+                m.twist_stamped(
+                    t,
+                    "base",
+                    np.array([*s.base_velocity_cmd[:2], 0.0]),
+                    np.array([0.0, 0.0, s.base_velocity_cmd[2]]),
+                ),
+            ),
+            (
+                p["ee_target"],
+                m.pose_stamped(t, "world", s.ee_target_pos, rot_to_quat(s.ee_target_rot)),
+            ),
+            (p["ee_twist"], m.twist_stamped(t, "world", s.ee_twist[:3], s.ee_twist[3:])),
+            (p["wrench"], m.wrench_stamped(t, "world", s.wrench[:3], s.wrench[3:])),
+            (p["stiffness_commanded"], m.stiffness(t, "world", s.k_commanded)),
+            (p["stiffness_rendered"], m.stiffness(t, "world", s.k_rendered)),
+            (p["status"], self._status(t)),
+        )
+
+    def flush(self, n: int) -> None:
+        """Encode and send up to ``n`` queued state messages."""
+        out = self._outbox
+        for _ in range(min(n, len(out))):
+            pub, msg = out.popleft()
+            pub.put(msg)
+
+    def extra(self) -> dict[str, float]:
+        """Status scalars for Rerun (``plots/status/<name>``)."""
+        lim = self.core.limits
+        out = {
+            "rejected": float(self.intake.rejected.total),
+            "overruns": float(self.loop.stats.overruns if self.loop else 0),
+            "loop_rate_hz": float(self.loop_rate_hz),
+            "watchdog": float(self.safety.state_code),
+            "command_age_ms": min(1e3 * self.safety.command_age(), 1e4),
+            "tick_max_us": 1e6 * self.timing.window_max,
+            "deadline_misses": float(self.timing.misses),
+            "ee_speed": float(lim.ee_speed),
+            "ee_speed_limit": float(lim.ee_speed_limit),
+            "condition_number": min(float(lim.condition_number), 1e3),
+            "singularity_scale": float(lim.singularity_scale),
+            "joint_limits_active": float(lim.joint_limits_active),
+        }
+        for reason, n in self.intake.rejected.counts.items():
+            out[f"rejected_{reason}"] = float(n)
+        return out
 
     def _status(self, t: float) -> Any:
         rej = self.intake.rejected.counts
         stats = self.loop.stats if self.loop is not None else None
-        return m.T.RobotStatus(
+        st = self.safety.status
+        lim = self.core.limits
+        timing = self.timing
+        msg = m.T.RobotStatus(
             header=m.header(t, ""),
             mode=self.core.mode.value,
             sim_time=float(t),
             loop_rate_hz=float(self.loop_rate_hz),
             ticks=int(self.core.tick_count),
             overruns=int(stats.overruns if stats else 0),
-            watchdog="ok",
+            watchdog=st.state,
             reject_reasons=list(rej.keys()),
             reject_counts=np.array(list(rej.values()), dtype=np.uint64),
             stiffness_clipped=int(self.core.ctrl.clipped_count),
             accepted=int(self.intake.accepted),
+            watchdog_reason=st.reason,
+            hold_since=float(st.hold_since),
+            last_command_time=float(st.last_command_time),
+            watchdog_trips=int(st.trips),
+            watchdog_resumes=int(st.resumes),
+            nodes_lost=list(st.lost),
+            deadline_misses=int(timing.misses),
+            tick_max=float(timing.window_max),
+            lateness_max=float(timing.window_late_max),
+            ee_speed=float(lim.ee_speed) if math.isfinite(lim.ee_speed) else -1.0,
+            ee_speed_limit=float(lim.ee_speed_limit),
+            condition_number=float(min(lim.condition_number, 1e12)),
+            singularity_scale=float(lim.singularity_scale),
+            joint_limits_active=int(lim.joint_limits_active),
+            base_limited=int(lim.base_limited),
+            controller_rejected=int(self.core.ctrl.rejected_inputs),
+            last_rejection=self.intake.last_error,
         )
+        timing.new_window()
+        return msg
 
     # ----------------------------------------------------------------- run
     def stop(self) -> None:
@@ -205,28 +322,62 @@ class RobotNode:
         end_tick = (
             None if duration is None else core.tick_count + int(round(duration * core.cfg.rate_hz))
         )
-        gc.collect()
-        gc.freeze()
-        if self.cfg.lockstep:
-            self._run_lockstep(end_tick, ticks_per_state, on_state)
-            return
-        clock = WallClock(self.cfg.realtime_factor)
-        self.loop = RateLoop(core.cfg.rate_hz, clock)
-        import time as _time
+        warm_up()
+        for _, msg in self._messages(self.core.snapshot()):  # the encoders' first use
+            m.encode(msg)
+        self.timing.new_window()
+        if self.cfg.gc_freeze:
+            gc.collect()
+            gc.freeze()
+        gc_was_enabled = gc.isenabled()
+        if self.cfg.gc_disable:
+            gc.disable()
+        try:
+            if self.cfg.lockstep:
+                self._run_lockstep(end_tick, ticks_per_state, on_state)
+            else:
+                self._run_realtime(end_tick, ticks_per_state, on_state)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
 
-        wall0 = _time.perf_counter()
-        tick0 = core.tick_count
+    def _run_realtime(
+        self,
+        end_tick: int | None,
+        ticks_per_state: int,
+        on_state: Callable[[RobotSnapshot], None] | None,
+    ) -> None:
+        core = self.core
+        factor = self.cfg.realtime_factor
+        clock = WallClock(factor, spin=self.cfg.spin)
+        self.loop = loop = RateLoop(core.cfg.rate_hz, clock)
+        timing = self.timing
+        safety = self.safety
+        gc_ticks = max(1, int(round(self.cfg.gc_every * core.cfg.rate_hz / factor)))
+        gc_manual = self.cfg.gc_disable
+        per_tick = self.cfg.flush_per_tick
+        perf = time.perf_counter
+        rate_t0, rate_n0 = perf(), core.tick_count
         while not self._stop.is_set() and (end_tick is None or core.tick_count < end_tick):
-            self.loop.wait()
+            deadline = loop.wait()
+            start = clock.now()
             self.drain()
+            safety.step()
             core.tick()
+            if self._outbox:
+                self.flush(per_tick)
             if core.tick_count % ticks_per_state == 0:
-                now = _time.perf_counter()
-                if now > wall0:
-                    self.loop_rate_hz = (core.tick_count - tick0) / (now - wall0)
-                s = self.publish_state()
+                now = perf()
+                if now - rate_t0 >= 1.0:  # the rate over the last second of wall time
+                    self.loop_rate_hz = (core.tick_count - rate_n0) / (now - rate_t0)
+                    rate_t0, rate_n0 = now, core.tick_count
+                s = self.stage_state()
                 if on_state is not None:
                     on_state(s)
+                if gc_manual and core.tick_count % gc_ticks < ticks_per_state:
+                    gc.collect(0)
+            timing.add((start - deadline) / factor, (clock.now() - start) / factor)
+        timing.skipped = loop.stats.skipped
 
     def _run_lockstep(
         self,
@@ -238,43 +389,136 @@ class RobotNode:
         clock = SimClock(core.time)
         self.loop = RateLoop(core.cfg.rate_hz, clock)
         ticks_per_period = max(1, int(round(self.cfg.lockstep_period * core.cfg.rate_hz)))
+        gc_ticks = max(1, int(round(self.cfg.gc_every * core.cfg.rate_hz)))
+        gc_manual = self.cfg.gc_disable
         while not self._stop.is_set() and (end_tick is None or core.tick_count < end_tick):
             t = core.time
             if not self._publish_clock_until_acked(t):
                 break
             self.drain()
             for _ in range(ticks_per_period):
+                self.safety.step()
                 core.tick()
                 clock.t = core.time
                 if core.tick_count % ticks_per_state == 0:
                     s = self.publish_state()
                     if on_state is not None:
                         on_state(s)
+                    if gc_manual and core.tick_count % gc_ticks < ticks_per_state:
+                        gc.collect(0)
                 if end_tick is not None and core.tick_count >= end_tick:
                     break
         self.loop_rate_hz = core.cfg.rate_hz
 
     def _publish_clock_until_acked(self, t: float) -> bool:
         """Publish clock t and wait for every expected source's ack of t; the clock is re-sent
-        every 50 ms of waiting (a source that joins late sees it). False on timeout/stop."""
-        import time as _time
-
+        every 50 ms of waiting (a source that joins late sees it). A source whose liveliness
+        was lost, or that has not answered within ``ack_timeout``, is not waited for until it
+        acknowledges again. False only on stop."""
         eps = 1e-9
 
         def acked() -> bool:
             return self._stop.is_set() or all(
-                self._acks.get(src, -1.0) >= t - eps for src in self.cfg.lockstep_sources
+                self._acks.get(src, -1.0) >= t - eps or src in self._unresponsive
+                for src in self.cfg.lockstep_sources
             )
 
-        deadline = _time.monotonic() + self.cfg.ack_timeout
+        deadline = time.monotonic() + self.cfg.ack_timeout
         while True:
             self._clock_pub.put(m.clock(t))
             with self._ack_cv:
                 if self._ack_cv.wait_for(acked, timeout=0.05):
                     return not self._stop.is_set()
-            if _time.monotonic() > deadline:
-                self.ack_timeouts += 1
-                return False
+                if time.monotonic() > deadline:
+                    self.ack_timeouts += 1
+                    for src in self.cfg.lockstep_sources:
+                        if self._acks.get(src, -1.0) < t - eps:
+                            self._unresponsive.add(src)
+                    return not self._stop.is_set()
+
+
+def warm_up() -> None:
+    """Do once, before the loop, what is slow the first time in a process: load every compiled
+    kernel of the tick (about 0.5 s for the first numba call) on a throwaway robot, and build
+    the CDR decoders of every command stream (rosbags generates them on first use, tens of ms
+    each), so that no tick of the loop pays for it."""
+    from hitl.commands import Mode as _Mode
+    from hitl.validation import warm_codecs
+
+    core = RobotCore(RobotConfig(scene="empty"))
+    for mode in (_Mode.IDLE, _Mode.MANIPULATION, _Mode.HOLD):
+        core.request_mode(mode)
+        core.run(0.02)  # > damping_every and check_every ticks: every code path
+    warm_codecs()
+
+
+class TickTiming:
+    """Per-tick lateness and duration (s of wall time) in preallocated histograms.
+
+    A tick *misses its deadline* when it ends after the next tick's deadline
+    (lateness + duration > period); periods the loop skipped (see
+    :class:`hitl.clock.RateLoop`) are counted in ``skipped``. ``window_max`` and
+    ``window_late_max`` are the maxima since :meth:`new_window` (one status period).
+    """
+
+    BIN = 1e-6  # s
+    NBINS = 100_000  # up to 100 ms; longer ticks land in the last bin
+
+    def __init__(self, period: float) -> None:
+        self.period = period
+        self.duration_hist = np.zeros(self.NBINS, dtype=np.int64)
+        self.lateness_hist = np.zeros(self.NBINS, dtype=np.int64)
+        self.ticks = 0
+        self.misses = 0
+        self.skipped = 0
+        self.max = 0.0
+        self.late_max = 0.0
+        self.window_max = 0.0
+        self.window_late_max = 0.0
+
+    def add(self, lateness: float, duration: float) -> None:
+        self.ticks += 1
+        if lateness + duration > self.period:
+            self.misses += 1
+        nb = self.NBINS - 1
+        self.duration_hist[min(int(duration * 1e6), nb)] += 1
+        self.lateness_hist[min(int(max(lateness, 0.0) * 1e6), nb)] += 1
+        if duration > self.window_max:
+            self.window_max = duration
+            if duration > self.max:
+                self.max = duration
+        if lateness > self.window_late_max:
+            self.window_late_max = lateness
+            if lateness > self.late_max:
+                self.late_max = lateness
+
+    def new_window(self) -> None:
+        self.window_max = 0.0
+        self.window_late_max = 0.0
+
+    @staticmethod
+    def _quantile(hist: np.ndarray, q: float) -> float:
+        n = int(hist.sum())
+        if n == 0:
+            return 0.0
+        i = int(np.searchsorted(np.cumsum(hist), q * n))
+        return (i + 1) * TickTiming.BIN  # upper edge of the bin
+
+    def summary(self) -> dict[str, float]:
+        """Ticks, deadline misses (%), skipped periods, tick duration p50/p99/max and lateness
+        p99/max (µs)."""
+        expected = self.ticks + self.skipped
+        return {
+            "ticks": self.ticks,
+            "skipped_periods": self.skipped,
+            "deadline_misses": self.misses,
+            "deadline_miss_pct": 100.0 * (self.misses + self.skipped) / max(1, expected),
+            "tick_p50_us": 1e6 * self._quantile(self.duration_hist, 0.5),
+            "tick_p99_us": 1e6 * self._quantile(self.duration_hist, 0.99),
+            "tick_max_us": 1e6 * self.max,
+            "lateness_p99_us": 1e6 * self._quantile(self.lateness_hist, 0.99),
+            "lateness_max_us": 1e6 * self.late_max,
+        }
 
 
 def _rz(yaw: float) -> np.ndarray:

@@ -66,6 +66,19 @@ class ModelView(Protocol):
     ee_rot: F
 
 
+class OutputLimitsHook(Protocol):
+    """Safety hooks (``robot_side.limits.OutputLimits``): the equilibrium's speed bound and the
+    limits added to the whole-body torque before saturation."""
+
+    def equilibrium_speed(
+        self, model: ModelView, q: F, v: F, mobile: bool, p_d: F, p_t: F, R_d: F, R_t: F
+    ) -> tuple[float, float]: ...
+
+    def apply_torque(
+        self, model: ModelView, q: F, v: F, tau: F, wrench: F, mobile: bool
+    ) -> None: ...
+
+
 def default_stiffness(translational: float = 1000.0, rotational: float = 50.0) -> F:
     return np.diag([translational] * 3 + [rotational] * 3)
 
@@ -156,6 +169,14 @@ class WholeBodyImpedance:
         self._tick = 0
         self._has_ff = False
         self.damping_every = c.damping_every
+        self.limits: OutputLimitsHook | None = None
+        self.tau_feedforward = np.zeros(7)
+        """(7,) N m added to the arm torque before the limits and saturation (e.g. the
+        base-motion coupling the robot core feeds forward in hold); zeros by default."""
+        """Safety hooks (set by the robot core); None: only the torque saturation."""
+        self.rejected_inputs = 0
+        """Non-finite goals refused and ticks whose torque was held (non-finite state, failed
+        factorization)."""
 
     # ---------------------------------------------------------------- goals
     def reset(self, model: ModelView, q: F, tau_arm: F | None = None) -> None:
@@ -174,19 +195,44 @@ class WholeBodyImpedance:
         self._initialized = True
 
     def set_pose_target(self, p: F, R: F) -> None:
-        """Commanded EE pose (world): the equilibrium follows it through a filter."""
-        self.p_target = np.array(p, dtype=np.float64)
-        self.R_target = np.array(R, dtype=np.float64)
+        """Commanded EE pose (world): the equilibrium follows it through a filter. A non-finite
+        goal is refused (the target stays) and counted in ``rejected_inputs``."""
+        p = np.array(p, dtype=np.float64)
+        R = np.array(R, dtype=np.float64)
+        if p.shape != (3,) or R.shape != (3, 3) or not (np.all(np.abs(p) <= _SANE) and _is_rot(R)):
+            self.rejected_inputs += 1
+            return
+        self.p_target = p
+        self.R_target = R
+
+    def snap_equilibrium(self) -> None:
+        """Put the equilibrium on the target at once (no filter): for a target that moves with
+        a frame, e.g. fixed in the base frame."""
+        self.p_d[:] = self.p_target
+        self.R_d[:, :] = self.R_target
 
     def set_velocity_feedforward(self, v_d: F) -> None:
-        """Desired EE twist ẋ_d (world, m/s and rad/s) used in μ ẋ_d and Δẋ."""
-        self.v_d = np.array(v_d, dtype=np.float64)
+        """Desired EE twist ẋ_d (world, m/s and rad/s) used in μ ẋ_d and Δẋ (non-finite: 0)."""
+        v_d = np.array(v_d, dtype=np.float64)
+        if v_d.shape != (6,) or not np.all(np.abs(v_d) <= _SANE_SPEED):
+            self.rejected_inputs += 1
+            v_d = np.zeros(6)
+        self.v_d = v_d
         self._has_ff = bool(np.any(self.v_d != 0.0) or np.any(self.a_d != 0.0))
 
     def set_stiffness(self, k: F) -> bool:
         """New stiffness target (6x6, SPD, already validated). Eigenvalues beyond the bounds are
-        clipped; returns whether clipping happened (counted in ``clipped_count``)."""
-        kc, changed = clip_stiffness(k, self.cfg.bounds)
+        clipped; returns whether clipping happened (counted in ``clipped_count``). A
+        non-finite K is refused (the target stays; counted in ``rejected_inputs``)."""
+        k = np.asarray(k, dtype=np.float64)
+        if k.shape != (6, 6) or not np.all(np.abs(k) <= _SANE):
+            self.rejected_inputs += 1
+            return False
+        try:
+            kc, changed = clip_stiffness(k, self.cfg.bounds)
+        except np.linalg.LinAlgError:
+            self.rejected_inputs += 1
+            return False
         if changed:
             self.clipped_count += 1
         self.stiffness.set_target(kc)
@@ -197,8 +243,9 @@ class WholeBodyImpedance:
         self.q_null = np.array(q_arm, dtype=np.float64)
 
     # ----------------------------------------------------------------- tick
-    def _advance_equilibrium(self, dt: float) -> None:
-        """Move the equilibrium (p_d, R_d) toward the target: first-order, speed-bounded."""
+    def _advance_equilibrium(self, dt: float, v_lin: float, w_ang: float) -> None:
+        """Move the equilibrium (p_d, R_d) toward the target: first-order, speed-bounded
+        (``v_lin`` m/s, ``w_ang`` rad/s)."""
         c = self.cfg
         _k.advance_equilibrium(
             self.p_d,
@@ -206,23 +253,51 @@ class WholeBodyImpedance:
             self.p_target,
             self.R_target,
             min(1.0, dt / c.pose_tau),
-            c.max_target_speed[0] * dt,
-            c.max_target_speed[1] * dt,
+            v_lin * dt,
+            w_ang * dt,
+        )
+
+    def _held(self) -> ControlOutput:
+        """The last torque again (a tick whose state or factorization is not usable)."""
+        self.rejected_inputs += 1
+        return ControlOutput(
+            tau_arm=self.tau_prev.copy(), tau_base=np.zeros(3), wrench=np.zeros(6), saturated=True
         )
 
     def compute(self, model: ModelView, q: F, v: F, dt: float) -> ControlOutput:
-        """Torques for one tick of length ``dt`` (s) at state (q, v) (10-vectors)."""
+        """Torques for one tick of length ``dt`` (s) at state (q, v) (10-vectors).
+
+        Never raises on bad numbers: a non-finite state, or a dynamics model whose
+        factorization fails (singular or indefinite inertia), holds the last torque."""
+        if not (_k.all_finite(q) and _k.all_finite(v)):
+            return self._held()
         if not self._initialized:
             self.reset(model, q)
+        try:
+            return self._compute(model, q, v, dt)
+        except (np.linalg.LinAlgError, ZeroDivisionError, ValueError, FloatingPointError):
+            self._D = None
+            return self._held()
+
+    def _compute(self, model: ModelView, q: F, v: F, dt: float) -> ControlOutput:
         c = self.cfg
         self.stiffness.update(dt)
-        self._advance_equilibrium(dt)
+        v_lin, w_ang = c.max_target_speed
+        lim = self.limits
+        if lim is not None:
+            lv, lw = lim.equilibrium_speed(
+                model, q, v, self.mobile, self.p_d, self.p_target, self.R_d, self.R_target
+            )
+            v_lin, w_ang = min(v_lin, lv), min(w_ang, lw)
+        self._advance_equilibrium(dt, v_lin, w_ang)
         first = self._D is None
         if first:
             self._D = np.zeros((6, 6))
         elif self._tick % self.damping_every == 0:
-            # D from Λ (of the previous tick's J M⁻¹ Jᵀ) and K, Eq. 3.8
-            self._D = _k.damping_from(self._A, self.stiffness.sqrt, c.zeta, self._lam2)
+            # D from Λ (of the previous tick's J M⁻¹ Jᵀ) and K, Eq. 3.8 (kept if not finite)
+            D = _k.damping_from(self._A, self.stiffness.sqrt, c.zeta, self._lam2)
+            if _k.all_finite(D):
+                self._D = D
         for _ in range(2 if first else 1):
             _k.whole_body_torque(
                 self.mobile,
@@ -255,6 +330,12 @@ class WholeBodyImpedance:
                 self._D = _k.damping_from(self._A, self.stiffness.sqrt, c.zeta, self._lam2)
                 first = False
         self._tick += 1
+        if not _k.all_finite(self._tau):  # overflow from absurd (finite) inputs
+            self._D = None
+            return self._held()
+        self._tau[3:] += self.tau_feedforward
+        if lim is not None:
+            lim.apply_torque(model, q, v, self._tau, self._F, self.mobile)
         out = np.empty(7)
         sat = _k.saturate(self._tau[3:], self.tau_prev, self._tau_max, c.tau_rate_max * dt, out)
         self.tau_prev[:] = out
@@ -266,3 +347,14 @@ class WholeBodyImpedance:
     def damping(self) -> F:
         """The Cartesian damping D (6x6, world) in use."""
         return self._D if self._D is not None else np.zeros((6, 6))
+
+
+_SANE = 1e9
+"""Bound on goal entries (m, N/m): beyond it a goal is refused, as absurd (NaN fails too)."""
+_SANE_SPEED = 1e3
+"""Bound on feed-forward entries (m/s, rad/s)."""
+
+
+def _is_rot(R: F) -> bool:
+    """Finite and orthonormal with det +1 (to 1e-6)."""
+    return bool(_k.is_rotation(R, 1e-6))
