@@ -337,7 +337,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
             endpoint,
             *(["--headless"] if args.headless else ["--save", str(out)] + viewer),
             "--duration",
-            str(args.duration + 1.0),
+            # lockstep: the robot's clock waits for the operator; real time: the robot runs
+            # until the operator's script is over (it is stopped with SIGTERM then), so a slow
+            # operator start-up does not cut the script short
+            str(args.duration + 1.0 if args.lockstep else args.duration + 120.0),
             "--summary-json",
             str(summary_file),
             "--scene",
@@ -360,8 +363,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
             endpoint,
             "--device",
             "scripted",
-            "--duration",
-            str(args.duration),
+            # the scripted device ends by itself after its 20 s script (counted from its first
+            # feedback); in lockstep the duration also bounds it on the robot's clock
+            *(["--duration", str(args.duration)] if args.lockstep else []),
             *timing,
             *(
                 [
@@ -378,6 +382,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
         stderr=subprocess.STDOUT,
         text=True,
     )
+    if not args.lockstep:
+        try:
+            operator.wait(timeout=args.timeout)
+        except subprocess.TimeoutExpired:
+            operator.kill()
+        robot.send_signal(signal.SIGTERM)
     try:
         rout, _ = robot.communicate(timeout=args.timeout)
     except subprocess.TimeoutExpired:

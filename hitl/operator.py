@@ -93,7 +93,8 @@ class OperatorNode:
         stream, msg = encode_command(command)
         pub = self._pubs.get(stream)
         if pub is None:
-            pub = self.bus.publisher("cmd", stream, block=stream == "mode")
+            # events never drop; in lockstep nothing does (the robot waits for the ack anyway)
+            pub = self.bus.publisher("cmd", stream, block=stream == "mode" or self.cfg.lockstep)
             self._pubs[stream] = pub
         pub.put(msg)
         self.published[stream] = self.published.get(stream, 0) + 1

@@ -100,8 +100,10 @@ class RobotNode:
         self.timing = TickTiming(1.0 / core.cfg.rate_hz)
         self._setpoint_subs = {s: bus.subscribe_latest("cmd", s) for s in SETPOINT_STREAMS}
         self._event_subs = {s: bus.subscribe_events("cmd", s) for s in EVENT_STREAMS}
+        # lockstep is lossless: state publishers block instead of dropping under congestion,
+        # so two lockstep runs publish (and record) the same samples
         self._pubs = {
-            name: bus.publisher("state", name)
+            name: bus.publisher("state", name, block=self.cfg.lockstep)
             for name in (
                 "joints",
                 "base_pose",
