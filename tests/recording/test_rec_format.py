@@ -48,8 +48,11 @@ def test_a_recording_is_the_bus_bytes_with_stamps_sequences_schemas_and_metadata
     sent: dict[str, list[bytes]] = {"pose": [], "stiffness": [], "clock": []}
     try:
         rec = Recorder(rec_bus, path, session={"scene": "table", "clock": "lockstep"}).start()
-        pose, stiff = src.publisher("cmd", "pose"), src.publisher("cmd", "stiffness")
-        clock = src.publisher("state", "clock")
+        # blocking senders: this checks the recorder copies every sample, so the sender must
+        # not drop any under load (the bus's default for setpoints is drop-if-congested)
+        pose = src.publisher("cmd", "pose", block=True)
+        stiff = src.publisher("cmd", "stiffness", block=True)
+        clock = src.publisher("state", "clock", block=True)
         raw = src.session.declare_publisher("hitl/moca/feedback/unknown_stream")
         _wait_matching(pose)
         _wait_matching(clock)
