@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import subprocess
@@ -34,11 +35,15 @@ def _common(p: argparse.ArgumentParser) -> None:
 # --------------------------------------------------------------------- robot
 def cmd_robot(args: argparse.Namespace) -> int:
     from hitl.bus import Bus
+    from robot_side.controllers.whole_body_impedance import ImpedanceConfig
     from robot_side.core import RobotConfig, RobotCore
     from robot_side.node import NodeConfig, RobotNode
     from robot_side.viz import RobotViz
 
-    core = RobotCore(RobotConfig(scene=args.scene, initial_base=tuple(args.base_start)))
+    cfg = RobotConfig(scene=args.scene, initial_base=tuple(args.base_start))
+    if args.k_null is not None:
+        cfg.impedance = ImpedanceConfig(k_null=args.k_null)
+    core = RobotCore(cfg)
     sink = fb.RerunSink(fb.options_from_args(args), app_id="hitl")
     viz = RobotViz(sink, core.world) if sink.enabled else None
     bus = Bus(busmod.config_from_args(args, role="robot"), robot=args.robot, node="robot")
@@ -140,6 +145,12 @@ class _TrackingStats:
             ),
             "active_mode": self.last_active.mode.value if self.last_active is not None else None,
             "stiffness_clipped": core.ctrl.clipped_count,
+            "grasps": [[round(t, 3), body] for t, body in core.grasp_events],
+            **(
+                {"door_angle_deg": round(math.degrees(core.world.door_angle()), 2)}
+                if core.cfg.scene == "door"
+                else {}
+            ),
             "mujoco_warnings": core.world.warnings(),
         }
 
@@ -587,6 +598,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument(
         "--duration", type=float, default=None, help="s of robot time (default: forever)"
+    )
+    r.add_argument(
+        "--k-null",
+        type=float,
+        default=None,
+        help="null-space posture stiffness, N m/rad per arm joint (default 10; the door needs"
+        " 100, see sim/SCENARIOS.md)",
     )
     r.add_argument("--realtime-factor", type=float, default=1.0)
     r.add_argument("--lockstep", action="store_true", help="step on simulation time with acks")

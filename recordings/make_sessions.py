@@ -425,6 +425,7 @@ def make_door(out_dir: Path) -> dict[str, Any]:
         "name": "door_opening",
         "scene": "door",
         "base_start": [-script.drive, 0.0, 0.0],
+        "k_null": 100.0,  # as the door scenario (sim/SCENARIOS.md): the base would outrun the hand
         "operator": "DoorOpeningOperator: drive 1 m, switch, reach, grasp, pull 0.5 m, release, "
         "switch back",
     }

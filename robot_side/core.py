@@ -78,11 +78,30 @@ class RobotConfig:
     base_locked: bool = False
     initial_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Start pose of the base in the world (x m, y m, yaw rad)."""
+    grasp_closure: float | None = 0.5
+    """Hand closure (0 open .. 1 closed) from which a hand command grasps: at or above it the
+    hand is welded to the graspable body nearest the EE (within ``grasp_radius``), below it
+    the grasp is released. None: hand commands only move the fingers (the scenarios grasp
+    explicitly, after settling)."""
+    grasp_radius: float = 0.05
+    """m between the EE site and a graspable body's grip point within which a closing hand
+    grasps it."""
     # --- safety (robot_side/limits.py, robot_side/safety.py; see robot_side/SAFETY.md) ---
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     """Output limits: joint-limit margin, EE speed per mode, singularity, base speed/accel."""
-    hold_stiffness_max: tuple[float, float] = (400.0, 20.0)
-    """Hold: the stiffness target's eigenvalues are capped at (N/m, Nm/rad): compliant."""
+    hold_stiffness_range: tuple[tuple[float, float], tuple[float, float]] = (
+        (200.0, 400.0),
+        (10.0, 20.0),
+    )
+    """Hold: the stiffness target's eigenvalues are clipped into these ranges, translational
+    (N/m) and rotational (Nm/rad): compliant, yet stiff enough to settle quickly."""
+    hold_zeta: float = 1.0
+    """Hold: the damping factor of Eq. 3.8 (critical: the arm settles without overshoot)."""
+    hold_brake_speed: float = 0.01
+    hold_brake_time: float = 1.5
+    """Hold: the equilibrium follows the measured EE until the arm moves relative to the base
+    slower than hold_brake_speed (m/s) and the base has stopped, for at most hold_brake_time
+    (s, more than the base's longest ramp, 1 m/s at 1 m/s²); then it is fixed."""
 
 
 @dataclass(slots=True)
@@ -129,10 +148,13 @@ class RobotCore:
         self._vb_prev = np.zeros(3)  # measured base velocity at the last tick (world)
         self._ab = np.zeros(3)  # its finite-difference acceleration (world)
         self._ff_on = False
+        self._braking = False
+        self._hold_t0 = 0.0
         self.admittance = BaseAdmittance(self.cfg.admittance)
         self.dt = 1.0 / self.cfg.rate_hz
         self.mode = self.cfg.initial_mode
         self.mode_events: list[tuple[float, Mode, str]] = []
+        self.grasp_events: list[tuple[float, str | None]] = []
         self.k_commanded = self.ctrl.stiffness.target.copy()
         self.base_cmd = np.zeros(3)  # base frame (Fx, Fy, Mz)
         self._base_cmd_time = -np.inf
@@ -204,6 +226,22 @@ class RobotCore:
             self._base_cmd_time = self.time
         elif isinstance(command, HandCommand):
             self.world.set_hand(command.closure)
+            self._grasp_from_hand(command.closure)
+
+    def _grasp_from_hand(self, closure: float) -> None:
+        """Grasp on closing, release on opening (see ``RobotConfig.grasp_closure``); every
+        grasp and release is appended to ``grasp_events`` as (t, body or None)."""
+        c, w = self.cfg.grasp_closure, self.world
+        if c is None:
+            return
+        if closure >= c and w.grasped is None:
+            body = w.graspable_near(self.model.ee_pos, self.cfg.grasp_radius)
+            if body is not None:
+                w.grasp(body)
+                self.grasp_events.append((self.time, body))
+        elif closure < c and w.grasped is not None:
+            w.release()
+            self.grasp_events.append((self.time, None))
 
     def request_mode(self, mode: Mode, reason: str = "") -> bool:
         if mode is self.mode:
@@ -219,7 +257,7 @@ class RobotCore:
             self.ctrl.set_stiffness(self.k_commanded)
         elif mode is Mode.HOLD:  # safety hook
             self._enter_hold()
-        self.limits.set_mode(mode.value)  # safety hook
+        self._mode_hook(mode)  # safety hook
         self.reset_equilibrium()
         return True
 
@@ -276,14 +314,38 @@ class RobotCore:
         """Safety hook of request_mode(HOLD): compliant stiffness, base-motion memory."""
         self.ctrl.set_stiffness(self.hold_stiffness())
         self._vb_prev[:] = self.world.v[:3]
+        self._hold_t0 = self.time
+        self._braking = True
+
+    def _mode_hook(self, mode: Mode) -> None:
+        """Safety hook of every mode switch: the mode's limits, and the hold's damping."""
+        self.limits.set_mode(mode.value)
+        self.ctrl.zeta = self.cfg.hold_zeta if mode is Mode.HOLD else self.ctrl.cfg.zeta
 
     def _hold_hook(self, v: F) -> None:
-        """Hold: the arm rides with the decelerating base. The equilibrium sits on its
-        base-fixed point (no filter lag), and the arm's inertial coupling to the base's
-        acceleration a_b (world, from the measured base velocity) is fed forward,
-        τ_ff = M_rb a_b (M_rb: the arm-base block of the full inertia matrix)."""
+        """Hold: the arm brakes, then holds where it stopped, riding with the decelerating base.
+
+        While the EE still moves relative to the base faster than ``hold_brake_speed``, or the
+        base still moves (> 1 mm/s), for at most ``hold_brake_time``, the equilibrium follows
+        the measured pose: only the damping acts, so the arm stops without springing back.
+        Then the equilibrium stays fixed in the base frame on its base-fixed point (no filter
+        lag). Throughout, the arm's inertial
+        coupling to the base's acceleration a_b (world, from the measured base velocity) is fed
+        forward, τ_ff = M_rb a_b (M_rb: the arm-base block of the full inertia matrix)."""
         if self.mode is Mode.HOLD:
             vp, a = self._vb_prev, self._ab
+            if self._braking:
+                md = self.model
+                speed = float(np.linalg.norm(md.J[:3, 3:] @ v[3:]))
+                cfg = self.cfg
+                moving = speed > cfg.hold_brake_speed or abs(v[0]) + abs(v[1]) > 1e-3
+                if moving and self.time - self._hold_t0 < cfg.hold_brake_time:
+                    Rb = rot_z(self.world.q[2])
+                    pb = np.array([self.world.q[0], self.world.q[1], 0.0])
+                    self._loco_offset = (Rb.T @ (md.ee_pos - pb), Rb.T @ md.ee_rot)
+                    self.ctrl.set_pose_target(md.ee_pos, md.ee_rot)
+                else:
+                    self._braking = False
             self.ctrl.snap_equilibrium()
             np.subtract(v[:3], vp, out=a)
             a *= 1.0 / self.dt
@@ -295,11 +357,10 @@ class RobotCore:
             self._ff_on = False
 
     def hold_stiffness(self) -> F:
-        """The hold's stiffness: the current target with its eigenvalues capped at
-        ``hold_stiffness_max`` (a softer one is kept)."""
-        kt, kr = self.cfg.hold_stiffness_max
-        lo_t, lo_r = self.ctrl.cfg.bounds.translational[0], self.ctrl.cfg.bounds.rotational[0]
-        bounds = StiffnessBounds(translational=(lo_t, kt), rotational=(lo_r, kr))
+        """The hold's stiffness: the current target with its eigenvalues clipped into
+        ``hold_stiffness_range`` (its principal directions are kept)."""
+        t, r = self.cfg.hold_stiffness_range
+        bounds = StiffnessBounds(translational=t, rotational=r)
         return clip_stiffness(self.ctrl.stiffness.target, bounds)[0]
 
     def run(self, seconds: float) -> None:

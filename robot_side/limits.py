@@ -350,11 +350,11 @@ class OutputLimits:
             self._check_singularity(model, q, v, mobile, p_d, p_t, R_d, R_t)
         self._tick += 1
         s = self.singularity_scale
-        if s < 1.0:
+        p_ee = model.ee_pos  # type: ignore[attr-defined]
+        if s < 1.0 and _k_all_finite(p_ee) and _k_all_finite(model.ee_rot):  # type: ignore[attr-defined]
             # the equilibrium leads the EE; scale the lead too (it is what drives the motion):
             # pulled toward the measured pose at rate (1 − s)/pull_tau
             a = min(1.0, (1.0 - s) * self._dt / self.cfg.pull_tau)
-            p_ee = model.ee_pos  # type: ignore[attr-defined]
             p_d += a * (p_ee - p_d)
             w = pin.log3(model.ee_rot @ R_d.T)  # type: ignore[attr-defined]
             R_d[:, :] = pin.exp3(a * w) @ R_d

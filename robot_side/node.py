@@ -73,9 +73,10 @@ class NodeConfig:
     """No automatic collection in the loop; a young-generation one every ``gc_every`` s."""
     gc_every: float = 1.0
     spin: float = 2e-4
-    flush_per_tick: int = 2
-    """State messages encoded and sent per real-time tick (the snapshot is every 10 ticks)."""
     """s of wall time the real-time loop busy-waits before each deadline (the rest sleeps)."""
+    flush_per_tick: int = 2
+    """State messages built, encoded and sent per real-time tick (a snapshot every 10 ticks
+    gives 11 messages: the work spreads over the ticks)."""
 
 
 class RobotNode:
@@ -131,7 +132,7 @@ class RobotNode:
         self.ack_timeouts = 0
         self.loop: RateLoop | None = None
         self._mode_seen = len(core.mode_events)
-        self._outbox: deque[tuple[Any, Any]] = deque()
+        self._outbox: deque[tuple[Any, Callable[[], Any]]] = deque()
         self._rate_window: list[float] = []
         self.loop_rate_hz = 0.0
 
@@ -210,44 +211,42 @@ class RobotNode:
             self.feedback.log(s, self.extra())
         return s
 
-    def _messages(self, s: RobotSnapshot) -> tuple[tuple[Any, Any], ...]:
-        """(publisher, message) of every state stream for snapshot ``s``, EE pose first."""
+    def _messages(self, s: RobotSnapshot) -> tuple[tuple[Any, Callable[[], Any]], ...]:
+        """(publisher, message builder) of every state stream for snapshot ``s``, EE pose
+        first; a builder makes the message when it is sent (the work spreads over ticks)."""
         t = s.t
         p = self._pubs
-        bq = rot_to_quat(_rz(s.base_pose[2]))
+
+        def base_pose() -> Any:
+            bq = rot_to_quat(_rz(s.base_pose[2]))
+            return m.pose_stamped(t, "world", np.array([s.base_pose[0], s.base_pose[1], 0.0]), bq)
+
+        def base_twist() -> Any:
+            v = s.base_velocity_cmd
+            return m.twist_stamped(t, "base", np.array([v[0], v[1], 0.0]), np.array([0, 0, v[2]]))
+
         return (
-            (p["ee_pose"], m.pose_stamped(t, "world", s.ee_pos, rot_to_quat(s.ee_rot))),
-            (p["joints"], m.joint_state(t, list(JOINT_NAMES), s.q, s.v, s.tau)),
-            (
-                p["base_pose"],
-                m.pose_stamped(t, "world", np.array([s.base_pose[0], s.base_pose[1], 0.0]), bq),
-            ),
-            (
-                p["base_twist"],
-                m.twist_stamped(
-                    t,
-                    "base",
-                    np.array([*s.base_velocity_cmd[:2], 0.0]),
-                    np.array([0.0, 0.0, s.base_velocity_cmd[2]]),
-                ),
-            ),
+            (p["ee_pose"], lambda: m.pose_stamped(t, "world", s.ee_pos, rot_to_quat(s.ee_rot))),
+            (p["joints"], lambda: m.joint_state(t, list(JOINT_NAMES), s.q, s.v, s.tau)),
+            (p["base_pose"], base_pose),
+            (p["base_twist"], base_twist),
             (
                 p["ee_target"],
-                m.pose_stamped(t, "world", s.ee_target_pos, rot_to_quat(s.ee_target_rot)),
+                lambda: m.pose_stamped(t, "world", s.ee_target_pos, rot_to_quat(s.ee_target_rot)),
             ),
-            (p["ee_twist"], m.twist_stamped(t, "world", s.ee_twist[:3], s.ee_twist[3:])),
-            (p["wrench"], m.wrench_stamped(t, "world", s.wrench[:3], s.wrench[3:])),
-            (p["stiffness_commanded"], m.stiffness(t, "world", s.k_commanded)),
-            (p["stiffness_rendered"], m.stiffness(t, "world", s.k_rendered)),
-            (p["status"], self._status(t)),
+            (p["ee_twist"], lambda: m.twist_stamped(t, "world", s.ee_twist[:3], s.ee_twist[3:])),
+            (p["wrench"], lambda: m.wrench_stamped(t, "world", s.wrench[:3], s.wrench[3:])),
+            (p["stiffness_commanded"], lambda: m.stiffness(t, "world", s.k_commanded)),
+            (p["stiffness_rendered"], lambda: m.stiffness(t, "world", s.k_rendered)),
+            (p["status"], lambda: self._status(t)),
         )
 
     def flush(self, n: int) -> None:
-        """Encode and send up to ``n`` queued state messages."""
+        """Build, encode and send up to ``n`` queued state messages."""
         out = self._outbox
         for _ in range(min(n, len(out))):
-            pub, msg = out.popleft()
-            pub.put(msg)
+            pub, build = out.popleft()
+            pub.put(build())
 
     def extra(self) -> dict[str, float]:
         """Status scalars for Rerun (``plots/status/<name>``)."""
@@ -290,6 +289,7 @@ class RobotNode:
             accepted=int(self.intake.accepted),
             watchdog_reason=st.reason,
             hold_since=float(st.hold_since),
+            hold_base_speed=float(st.hold_base_speed),
             last_command_time=float(st.last_command_time),
             watchdog_trips=int(st.trips),
             watchdog_resumes=int(st.resumes),
@@ -325,8 +325,8 @@ class RobotNode:
             None if duration is None else core.tick_count + int(round(duration * core.cfg.rate_hz))
         )
         warm_up()
-        for _, msg in self._messages(self.core.snapshot()):  # the encoders' first use
-            m.encode(msg)
+        for _, build in self._messages(self.core.snapshot()):  # the encoders' first use
+            m.encode(build())
         self.timing.new_window()
         if self.cfg.gc_freeze:
             gc.collect()

@@ -102,6 +102,9 @@ class SafetyStatus:
     state: str = "ok"
     reason: str = ""
     hold_since: float = -1.0
+    hold_base_speed: float = -1.0
+    """m/s: the base command's linear speed when the current hold began (-1: not holding);
+    the hold ramps it to 0 at a_max, so the base stops hold_base_speed / a_max after it."""
     last_command_time: float = -1.0
     trips: int = 0
     resumes: int = 0
@@ -279,6 +282,8 @@ class SafetySupervisor:
         core.request_mode(Mode.HOLD, reason)
         st = self.status
         st.state, st.reason, st.hold_since = state, reason, now
+        v = core.v_base_out
+        st.hold_base_speed = math.hypot(float(v[0]), float(v[1]))
         st.trips += 1
 
     def _can_resume(self, now: float) -> bool:
@@ -294,7 +299,7 @@ class SafetySupervisor:
         """Out of hold: apply the latest fresh setpoints, re-arm on them."""
         core = self.core
         st = self.status
-        st.state, st.hold_since = "ok", -1.0
+        st.state, st.hold_since, st.hold_base_speed = "ok", -1.0, -1.0
         st.reason = "" if explicit else st.reason
         st.resumes += 1
         buffered = self._buffer

@@ -190,8 +190,12 @@ def _place_arm(core: RobotCore, p: F, R: F, seeds: list[F]) -> F:
 
 
 def _core(scene: str, whole_body: bool, k_null: float) -> RobotCore:
+    # the scenario grasps explicitly once the hand has settled (grasp_closure=None)
     cfg = RobotConfig(
-        scene=scene, base_locked=not whole_body, impedance=ImpedanceConfig(k_null=k_null)
+        scene=scene,
+        base_locked=not whole_body,
+        impedance=ImpedanceConfig(k_null=k_null),
+        grasp_closure=None,
     )
     return RobotCore(cfg)
 

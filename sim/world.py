@@ -496,6 +496,17 @@ class SimWorld:
         self._grasp_force[:] = 0.0
         mujoco.mj_forward(m, d)
 
+    def graspable_near(self, point: np.ndarray, radius: float) -> str | None:
+        """The graspable body whose frame origin (its grip point: ``door_handle``'s grip axis,
+        ``drill``'s grasp point) is nearest to ``point`` (world, m), if within ``radius`` m."""
+        best, best_d = None, radius
+        for body in self.grasp_welds:
+            b = int(self.model.eq_obj2id[self.grasp_welds[body]])
+            dist = float(np.linalg.norm(self.data.xpos[b] - point))
+            if dist <= best_d:
+                best, best_d = body, dist
+        return best
+
     def release(self) -> None:
         """Deactivate the grasp weld (no-op if nothing is grasped)."""
         if self.grasped is None:

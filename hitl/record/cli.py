@@ -76,13 +76,16 @@ def start_recorder(
 
 
 def robot_args_for(session_config: dict[str, Any]) -> list[str]:
-    """``hitl robot`` flags that rebuild the recorded robot (scene, base start pose)."""
+    """``hitl robot`` flags that rebuild the recorded robot (scene, base start pose, null-space
+    stiffness)."""
     out: list[str] = []
     if session_config.get("scene"):
         out += ["--scene", str(session_config["scene"])]
     base = session_config.get("base_start")
     if base is not None:
         out += ["--base-start", *(str(float(x)) for x in base)]
+    if session_config.get("k_null") is not None:
+        out += ["--k-null", str(float(session_config["k_null"]))]
     return out
 
 

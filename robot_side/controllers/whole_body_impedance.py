@@ -169,6 +169,8 @@ class WholeBodyImpedance:
         self._tick = 0
         self._has_ff = False
         self.damping_every = c.damping_every
+        self.zeta = c.zeta
+        """Damping factor of Eq. 3.8 in use (the robot core raises it in hold)."""
         self.limits: OutputLimitsHook | None = None
         self.tau_feedforward = np.zeros(7)
         """(7,) N m added to the arm torque before the limits and saturation (e.g. the
@@ -295,7 +297,7 @@ class WholeBodyImpedance:
             self._D = np.zeros((6, 6))
         elif self._tick % self.damping_every == 0:
             # D from Λ (of the previous tick's J M⁻¹ Jᵀ) and K, Eq. 3.8 (kept if not finite)
-            D = _k.damping_from(self._A, self.stiffness.sqrt, c.zeta, self._lam2)
+            D = _k.damping_from(self._A, self.stiffness.sqrt, self.zeta, self._lam2)
             if _k.all_finite(D):
                 self._D = D
         for _ in range(2 if first else 1):
@@ -327,7 +329,7 @@ class WholeBodyImpedance:
                 self._A,
             )
             if first:
-                self._D = _k.damping_from(self._A, self.stiffness.sqrt, c.zeta, self._lam2)
+                self._D = _k.damping_from(self._A, self.stiffness.sqrt, self.zeta, self._lam2)
                 first = False
         self._tick += 1
         if not _k.all_finite(self._tau):  # overflow from absurd (finite) inputs

@@ -110,11 +110,32 @@ def test_two_lockstep_replays_of_a_session_give_bit_identical_robot_trajectories
     assert set(ha) >= {"joints", "base_pose", "ee_pose", "wrench", "stiffness_rendered"}
     assert ha.pop("mode") == hb.pop("mode")  # events: published blocking, none lost
     for stream in ha:
-        common = set(ha[stream]) & set(hb[stream])
-        # every state at 100 Hz for 3 s is in both (a few may be dropped on the wire)
-        assert len(common) >= 0.97 * 300, (stream, len(common))
+        # lockstep is lossless (blocking publishers): every state at 100 Hz for 3 s is in both
+        assert set(ha[stream]) == set(hb[stream]), stream
+        common = set(ha[stream])
+        assert len(common) >= 300, (stream, len(common))
         diff = [t for t in common if ha[stream][t] != hb[stream][t]]
         assert not diff, f"{stream} differs at {sorted(diff)[:3]}"
+
+
+def test_the_recorded_door_session_opens_the_door_on_a_fresh_robot():
+    """recordings/door_opening: drive to the closet, reach, close the hand (the robot welds it to
+    the handle, 5 cm radius), pull 0.5 m, open the hand, switch back. Replayed in lockstep
+    against a robot rebuilt from the session's metadata (scene door, base 1 m back, k_null 100),
+    the door opens past 45° (the door scenario's whole-body figure is 56°, sim/SCENARIOS.md)."""
+    door = ROOT / "recordings" / "door_opening" / "session.mcap"
+    assert "k_null" in reader.load(door).config
+    res = run_with_robot(door, progress=False)
+    assert res["returncode"] == 0, res["robot_output"]
+    r = res["robot"]
+    assert r["messages_rejected"] == {} and r["mujoco_warnings"] == dict.fromkeys(
+        ("BADQPOS", "BADQVEL", "BADQACC", "BADCTRL"), 0
+    )
+    assert [mode for _, mode, _ in r["modes"]] == ["locomotion", "manipulation", "locomotion"]
+    (t_grasp, body), (t_release, nothing) = r["grasps"]
+    assert body == "door_handle" and nothing is None
+    assert 8.9 <= t_grasp <= 9.1 and 16.4 <= t_release <= 16.6  # the script's 9.0 s and 16.5 s
+    assert r["door_angle_deg"] >= 45.0
 
 
 def _tiny_session(path: Path, period_s: float = 0.5) -> int:

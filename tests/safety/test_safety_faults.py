@@ -2,8 +2,9 @@
 
 * Operator killed (SIGKILL) or frozen (SIGSTOP) at random moments, one robot process across
   all trials and a fresh operator process per trial (20 trials here, 100 in ``make soak``).
-  Measured on the robot's clock from its own state stream: the base command is 0 by
-  t_cmd + timeout + v/a_max (+ one admittance step), the real base is still (≤ 1 mm/s) one
+  Measured on the robot's clock from its own state stream: the hold starts by t_cmd + timeout
+  and the base command is 0 by t_hold + v/a_max (+ one admittance step; v: the base command's
+  speed at the hold, from the robot's status), the real base is still (≤ 1 mm/s) one
   actuator settling time later, and from then on the EE moves ≤ 5 mm over 5 s in the base
   frame. The robot runs at 3x real time (its watchdog runs on its own clock; the operators run
   at the same factor), so that 20 trials fit in CI.
@@ -69,9 +70,21 @@ def _check_trial(watch: RobotWatch, t_sig: float, trips_before: int) -> dict:
     watch.wait_time(t_hold + 0.5 + 5.0 + ACTUATOR_SETTLE)
     s = watch.series(t_cmd - 0.02, t_hold + 6.0)
     t, v_cmd, v_meas = s["t"], s["v_cmd"], s["v_meas"]
-    v0 = float(v_cmd[(t >= t_cmd - 0.01) & (t <= t_hold + 0.01)].max())
-    bound = t_cmd + TIMEOUT + v0 / A_LIN + H + 0.001
-    assert np.all(v_cmd[t >= bound] == 0.0), (v0, bound)
+    # v0: the base command's speed when the hold began, as the robot reports it (the 100 Hz
+    # state samples can miss the last 10 ms of an accelerating base); it ramps to 0 at a_max
+    # from the next admittance step
+    v0 = float(st.hold_base_speed)
+    assert v0 >= 0.0
+    # consistent with the last state sample before the hold, if the observer got one (a
+    # real-time robot's state publishers drop under load): the base command changes at most
+    # a_max per second, in admittance steps of H
+    before = np.flatnonzero((t <= t_hold) & (t >= t_hold - 0.02))
+    if before.size:
+        k = before[-1]
+        assert abs(v0 - v_cmd[k]) <= A_LIN * (t_hold - t[k] + H) + 1e-9, (v0, v_cmd[k])
+    bound = t_hold + v0 / A_LIN + H + 0.001
+    assert bound <= t_cmd + TIMEOUT + v0 / A_LIN + H + 0.002 + 1e-9
+    assert np.all(v_cmd[t >= bound] == 0.0), (v0, bound - t_hold)
     assert np.all(v_meas[t >= bound + ACTUATOR_SETTLE] <= STOPPED)
     still = (v_meas <= STOPPED) & (t >= t_hold)
     i = int(np.argmax(still))
@@ -159,9 +172,9 @@ def _report(results: list[dict]) -> None:
     )
 
 
-# Behind `make soak` for now: under CPU load it failed once in 4 full-suite runs (the base
-# command was not exactly 0 after the bound in one trial); issue 6 stays open until it is fixed.
-@pytest.mark.soak
+# In CI again: its one failure under CPU load came from the bound's v, then taken as the
+# largest sampled base command before the hold; the 100 Hz samples can miss the last 10 ms of an
+# accelerating base. The robot now reports the speed at the hold in its status.
 def test_operator_killed_or_stopped_at_random_moments_20_trials(endpoint):
     results = _trials(endpoint, 20, seed=6)
     _report(results)
@@ -188,6 +201,7 @@ def test_robot_killed_operator_reports_within_2s_and_keeps_running(endpoint):
         robot.p.kill()
         t_kill = time.monotonic()
         t_report = op.expect("robot lost", 10)
+        print(f"\nthe operator reported the robot's loss {1e3 * (t_report - t_kill):.0f} ms after")
         assert t_report - t_kill <= 2.0
         assert op.p.poll() is None  # still running
         # a new robot on the same endpoint: the operator finds it and commands it again

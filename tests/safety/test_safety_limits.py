@@ -156,8 +156,9 @@ def test_equilibrium_moves_at_most_at_the_mode_speed_limit():
 
 
 def test_speed_barrier_slows_a_pushed_arm_in_hold():
-    """A 60 N step push on the EE in hold (limit 0.25 m/s): the barrier's damping above the
-    limit cuts the peak EE speed to less than 60 % of the peak without it."""
+    """A 60 N step push on the EE in hold (limit 0.25 m/s). Along the push, at the peak speed
+    Λa = 0 = F − Kx − Dv − c(v − v_lim), so v_peak ≤ v_lim + F/c (Kx, Dv ≥ 0): 0.55 m/s with
+    c = 200 N s/m. Without the barrier the arm is faster than that."""
     peaks = {}
     for c in (200.0, 0.0):
         core = RobotCore(RobotConfig(scene="empty", base_locked=True))
@@ -171,7 +172,7 @@ def test_speed_barrier_slows_a_pushed_arm_in_hold():
             peak = max(peak, float(np.linalg.norm((core.model.J[:, 3:] @ core.world.v[3:])[:3])))
         peaks[c] = peak
         assert core.world.warnings() == ZERO_WARNINGS
-    assert peaks[0.0] > 0.25 and peaks[200.0] < 0.6 * peaks[0.0]
+    assert peaks[200.0] <= 0.25 + 60.0 / 200.0 < peaks[0.0]
 
 
 def test_singularity_slow_down_and_halt_and_free_motion_away():

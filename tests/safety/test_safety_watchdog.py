@@ -66,6 +66,20 @@ def test_silence_holds_base_ramps_to_zero_arm_holds_pose_in_base_frame():
     assert core.world.warnings() == dict.fromkeys(core.world.warnings(), 0)
 
 
+def test_hold_stiffness_is_clipped_into_the_compliant_range():
+    """Eigenvalues into [200, 400] N/m and [10, 20] Nm/rad, principal directions kept."""
+    rig = Rig.make()
+    core = rig.core
+    R = np.linalg.qr(np.random.default_rng(1).normal(size=(3, 3)))[0]
+    K = np.zeros((6, 6))
+    K[:3, :3] = R @ np.diag([100.0, 300.0, 2000.0]) @ R.T
+    K[3:, 3:] = np.diag([5.0, 15.0, 50.0])
+    core.ctrl.set_stiffness(K)
+    Kh = core.hold_stiffness()
+    np.testing.assert_allclose(Kh[:3, :3], R @ np.diag([200.0, 300.0, 400.0]) @ R.T, atol=1e-9)
+    np.testing.assert_allclose(Kh[3:, 3:], np.diag([10.0, 15.0, 20.0]), atol=1e-9)
+
+
 def test_hold_stiffness_is_capped_and_ramps_by_the_first_order_filter():
     rig = Rig.make()
     op = Teleop(rig, v=0.0, k=2000.0)

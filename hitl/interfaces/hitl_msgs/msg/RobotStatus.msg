@@ -24,6 +24,9 @@ string watchdog_reason
 # Robot clock (s): start of the current hold (-1 when not holding); last accepted setpoint (-1: none).
 float64 hold_since
 float64 last_command_time
+# Base command's linear speed (m/s) when the current hold began (-1 when not holding); the hold
+# ramps it to 0 at the base's a_max.
+float64 hold_base_speed
 # Holds entered and left since start.
 uint64 watchdog_trips
 uint64 watchdog_resumes
