@@ -54,6 +54,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
             realtime_factor=args.realtime_factor,
             lockstep=args.lockstep,
             lockstep_sources=tuple(args.lockstep_sources.split(",")),
+            rt_priority=args.rt_priority,
+            spin=args.spin,
         ),
         feedback=viz,
     )
@@ -145,6 +147,7 @@ class _TrackingStats:
             ),
             "active_mode": self.last_active.mode.value if self.last_active is not None else None,
             "stiffness_clipped": core.ctrl.clipped_count,
+            "rt_priority_error": node.rt_priority_error,
             "grasps": [[round(t, 3), body] for t, body in core.grasp_events],
             **(
                 {"door_angle_deg": round(math.degrees(core.world.door_angle()), 2)}
@@ -164,7 +167,7 @@ def _mocap_device(source: str, file: str | None, fmt: str | None, args: argparse
             raise SystemExit("hitl operator: --source replay needs --file (C3D, BVH or MVNX)")
         if not Path(file).is_file():
             raise FileNotFoundError(f"mocap file not found: {file}")
-        return MocapReplay(file, fmt, speed=args.speed)
+        return MocapReplay(file, fmt, speed=args.speed)  # type: ignore[arg-type]  # argparse choices
     if source == "synthetic":
         return MocapSynthetic(args.script or "lean", seed=args.seed)
     return MocapLive(args.port, host=args.host)
@@ -508,6 +511,7 @@ def cmd_calibrate_emg(args: argparse.Namespace) -> int:
     from devices.emg.calibration import calibrate_emg
     from devices.emg.sources import C3dEmgSource, CsvEmgSource, SyntheticEmgSource
 
+    src: SyntheticEmgSource | C3dEmgSource | CsvEmgSource
     if args.source == "synthetic":
         src = SyntheticEmgSource()
         rest = src.phase_windows("rest")[0]
@@ -607,6 +611,21 @@ def build_parser() -> argparse.ArgumentParser:
         " 100, see sim/SCENARIOS.md)",
     )
     r.add_argument("--realtime-factor", type=float, default=1.0)
+    r.add_argument(
+        "--rt-priority",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the 1 kHz loop under SCHED_FIFO priority N (1..99; needs root or CAP_SYS_NICE)",
+    )
+    r.add_argument(
+        "--spin",
+        type=float,
+        default=2e-4,
+        metavar="S",
+        help="s of each period the real-time loop busy-waits before its deadline (default 0.0002;"
+        " 0.001 spins the whole period: fewest deadline misses, one core busy)",
+    )
     r.add_argument("--lockstep", action="store_true", help="step on simulation time with acks")
     r.add_argument("--lockstep-sources", default="operator", help="comma-separated node ids")
     r.add_argument("--summary-json", default=None)
@@ -742,7 +761,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, ValueError) as exc:  # a missing file, a bad setting: say which
         print(f"hitl: {exc}", file=sys.stderr)
         return 2
 

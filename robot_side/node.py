@@ -29,8 +29,10 @@ from __future__ import annotations
 import dataclasses
 import gc
 import math
+import os
 import threading
 import time
+import warnings
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -38,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from hitl import cdr_fixed
 from hitl import messages as m
 from hitl.bus import Bus
 from hitl.clock import RateLoop, SimClock, WallClock
@@ -74,9 +77,20 @@ class NodeConfig:
     gc_every: float = 1.0
     spin: float = 2e-4
     """s of wall time the real-time loop busy-waits before each deadline (the rest sleeps)."""
+    rt_priority: int | None = None
+    """SCHED_FIFO priority (1..99) for the loop thread in real time (None: the normal
+    scheduler). Needs root or CAP_SYS_NICE; without them the loop runs normally and
+    ``rt_priority_error`` says why. The loop sleeps between ticks, so it never starves the
+    machine."""
     flush_per_tick: int = 2
     """State messages built, encoded and sent per real-time tick (a snapshot every 10 ticks
     gives 11 messages: the work spreads over the ticks)."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.spin) and self.spin >= 0.0):
+            raise ValueError(f"spin must be a finite number of seconds >= 0, got {self.spin}")
+        if self.rt_priority is not None and not 1 <= self.rt_priority <= 99:
+            raise ValueError(f"rt_priority must be in 1..99, got {self.rt_priority}")
 
 
 class RobotNode:
@@ -118,6 +132,16 @@ class RobotNode:
                 "status",
             )
         }
+        self._enc = {
+            "ee_pose": cdr_fixed.pose_stamped("world"),
+            "ee_target": cdr_fixed.pose_stamped("world"),
+            "base_pose": cdr_fixed.pose_stamped("world"),
+            "base_twist": cdr_fixed.twist_stamped("base"),
+            "ee_twist": cdr_fixed.twist_stamped("world"),
+            "wrench": cdr_fixed.wrench_stamped("world"),
+            "stiffness": cdr_fixed.stiffness("world"),
+            "joints": cdr_fixed.joint_state(list(JOINT_NAMES)),
+        }
         self._mode_pub = bus.publisher("state", "mode", block=True)
         self._clock_pub = bus.publisher("state", "clock", block=True)
         self._acks: dict[str, float] = {}
@@ -132,8 +156,10 @@ class RobotNode:
         self.ack_timeouts = 0
         self.loop: RateLoop | None = None
         self._mode_seen = len(core.mode_events)
-        self._outbox: deque[tuple[Any, Callable[[], Any]]] = deque()
+        self._outbox: deque[tuple[Any, Callable[[], bytes]]] = deque()
         self._rate_window: list[float] = []
+        self.rt_priority_error = ""
+        """Why the requested real-time priority could not be set ("" if it was, or none asked)."""
         self.loop_rate_hz = 0.0
 
     # --------------------------------------------------------------- intake
@@ -211,42 +237,59 @@ class RobotNode:
             self.feedback.log(s, self.extra())
         return s
 
-    def _messages(self, s: RobotSnapshot) -> tuple[tuple[Any, Callable[[], Any]], ...]:
-        """(publisher, message builder) of every state stream for snapshot ``s``, EE pose
-        first; a builder makes the message when it is sent (the work spreads over ticks)."""
+    def _messages(self, s: RobotSnapshot) -> tuple[tuple[Any, Callable[[], bytes]], ...]:
+        """(publisher, CDR encoder) of every state stream for snapshot ``s``, EE pose first; an
+        encoder makes the bytes when they are sent (the work spreads over ticks). The fixed-
+        layout streams go through :mod:`hitl.cdr_fixed` (byte-identical to rosbags, ~10×
+        faster), the status (variable strings) through rosbags."""
         t = s.t
         p = self._pubs
+        e = self._enc
+        buf = np.empty(30)
 
-        def base_pose() -> Any:
-            bq = rot_to_quat(_rz(s.base_pose[2]))
-            return m.pose_stamped(t, "world", np.array([s.base_pose[0], s.base_pose[1], 0.0]), bq)
+        def pose(enc: Any, pos: np.ndarray, rot: np.ndarray) -> bytes:
+            buf[:3] = pos
+            buf[3:7] = rot_to_quat(rot)
+            return enc.encode(t, buf[:7])
 
-        def base_twist() -> Any:
+        def six(enc: Any, a: np.ndarray, b: np.ndarray) -> bytes:
+            buf[:3] = a
+            buf[3:6] = b
+            return enc.encode(t, buf[:6])
+
+        def base_pose() -> bytes:
+            buf[:3] = (s.base_pose[0], s.base_pose[1], 0.0)
+            buf[3:7] = rot_to_quat(_rz(s.base_pose[2]))
+            return e["base_pose"].encode(t, buf[:7])
+
+        def base_twist() -> bytes:
             v = s.base_velocity_cmd
-            return m.twist_stamped(t, "base", np.array([v[0], v[1], 0.0]), np.array([0, 0, v[2]]))
+            buf[:6] = (v[0], v[1], 0.0, 0.0, 0.0, v[2])
+            return e["base_twist"].encode(t, buf[:6])
+
+        def joints() -> bytes:
+            buf[:10], buf[10:20], buf[20:30] = s.q, s.v, s.tau
+            return e["joints"].encode(t, buf)
 
         return (
-            (p["ee_pose"], lambda: m.pose_stamped(t, "world", s.ee_pos, rot_to_quat(s.ee_rot))),
-            (p["joints"], lambda: m.joint_state(t, list(JOINT_NAMES), s.q, s.v, s.tau)),
+            (p["ee_pose"], lambda: pose(e["ee_pose"], s.ee_pos, s.ee_rot)),
+            (p["joints"], joints),
             (p["base_pose"], base_pose),
             (p["base_twist"], base_twist),
-            (
-                p["ee_target"],
-                lambda: m.pose_stamped(t, "world", s.ee_target_pos, rot_to_quat(s.ee_target_rot)),
-            ),
-            (p["ee_twist"], lambda: m.twist_stamped(t, "world", s.ee_twist[:3], s.ee_twist[3:])),
-            (p["wrench"], lambda: m.wrench_stamped(t, "world", s.wrench[:3], s.wrench[3:])),
-            (p["stiffness_commanded"], lambda: m.stiffness(t, "world", s.k_commanded)),
-            (p["stiffness_rendered"], lambda: m.stiffness(t, "world", s.k_rendered)),
-            (p["status"], lambda: self._status(t)),
+            (p["ee_target"], lambda: pose(e["ee_target"], s.ee_target_pos, s.ee_target_rot)),
+            (p["ee_twist"], lambda: six(e["ee_twist"], s.ee_twist[:3], s.ee_twist[3:])),
+            (p["wrench"], lambda: six(e["wrench"], s.wrench[:3], s.wrench[3:])),
+            (p["stiffness_commanded"], lambda: e["stiffness"].encode(t, s.k_commanded.ravel())),
+            (p["stiffness_rendered"], lambda: e["stiffness"].encode(t, s.k_rendered.ravel())),
+            (p["status"], lambda: m.encode(self._status(t))),
         )
 
     def flush(self, n: int) -> None:
-        """Build, encode and send up to ``n`` queued state messages."""
+        """Encode and send up to ``n`` queued state messages."""
         out = self._outbox
         for _ in range(min(n, len(out))):
-            pub, build = out.popleft()
-            pub.put(build())
+            pub, encode = out.popleft()
+            pub.put_bytes(encode())
 
     def extra(self) -> dict[str, float]:
         """Status scalars for Rerun (``plots/status/<name>``)."""
@@ -325,12 +368,20 @@ class RobotNode:
             None if duration is None else core.tick_count + int(round(duration * core.cfg.rate_hz))
         )
         warm_up()
-        for _, build in self._messages(self.core.snapshot()):  # the encoders' first use
-            m.encode(build())
+        for _, encode in self._messages(self.core.snapshot()):  # the encoders' first use
+            encode()
         self.timing.new_window()
         if self.cfg.gc_freeze:
             gc.collect()
             gc.freeze()
+        if self.cfg.rt_priority is not None and not self.cfg.lockstep:
+            self.rt_priority_error = set_fifo_priority(self.cfg.rt_priority)
+            if self.rt_priority_error:
+                warnings.warn(
+                    f"{self.rt_priority_error}; the loop runs under the normal scheduler",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
         gc_was_enabled = gc.isenabled()
         if self.cfg.gc_disable:
             gc.disable()
@@ -437,6 +488,18 @@ class RobotNode:
                         if self._acks.get(src, -1.0) < t - eps:
                             self._unresponsive.add(src)
                     return not self._stop.is_set()
+
+
+def set_fifo_priority(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO at ``priority``; "" on success, else why not
+    (the thread keeps its scheduler)."""
+    if not 1 <= priority <= 99:
+        return f"SCHED_FIFO priority must be in 1..99, got {priority}"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as exc:
+        return f"SCHED_FIFO {priority} not set: {exc}"
+    return ""
 
 
 def warm_up() -> None:

@@ -124,18 +124,18 @@ class RobotViz:
                 t,
                 rr.Arrows3D(vectors=[f[:3] * 0.01], origins=[s.ee_pos], colors=[[220, 30, 30]]),
             )
-            for name, k, col in (
+            for name, kmat, col in (
                 ("stiffness_commanded", s.k_commanded, [255, 140, 0, 60]),
                 ("stiffness_rendered", s.k_rendered, [30, 200, 120, 90]),
             ):
-                hs, q = stiffness_ellipsoid(k[:3, :3])
+                hs, q_ell = stiffness_ellipsoid(kmat[:3, :3])
                 sink.log(
                     f"world/ee/{name}",
                     t,
                     rr.Ellipsoids3D(
                         half_sizes=[hs],
                         centers=[s.ee_pos],
-                        quaternions=[q],
+                        quaternions=[q_ell],
                         colors=[col],
                         fill_mode="majorwireframe",
                     ),

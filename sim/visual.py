@@ -35,6 +35,10 @@ _KINDS = {
 }
 
 
+def _rgba(c: np.ndarray) -> tuple[float, float, float, float]:
+    return (float(c[0]), float(c[1]), float(c[2]), float(c[3]))
+
+
 def body_name(model: mujoco.MjModel, i: int) -> str:
     n = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, i)
     return n if n else f"body{i}"
@@ -63,9 +67,13 @@ def geom_shapes(model: mujoco.MjModel) -> list[GeomShape]:
                 name,
                 kind,
                 sz,
-                tuple(map(float, model.geom_pos[g])),
+                (
+                    float(model.geom_pos[g][0]),
+                    float(model.geom_pos[g][1]),
+                    float(model.geom_pos[g][2]),
+                ),
                 (float(x), float(y), float(z), float(w)),
-                tuple(map(float, model.geom_rgba[g])),
+                _rgba(model.geom_rgba[g]),
             )
         )
     return out

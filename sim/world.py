@@ -390,9 +390,14 @@ class SimWorld:
         w = self.hand_mass * self.model.opt.gravity
         # static balance of the hand: f_par + w + F = 0; moments about p_s likewise
         F = -f_par - w
-        M_s = -t_par - np.cross(d.subtree_com[self._hand_body] - p_s, w)
-        M_ee = M_s - np.cross(d.site_xpos[self._ee_site] - p_s, F)
-        return np.concatenate([F, M_ee])
+        # mju_cross: np.cross costs ~20 µs on 3-vectors, this runs in every state snapshot
+        c1, c2 = np.empty(3), np.empty(3)
+        mujoco.mju_cross(c1, d.subtree_com[self._hand_body] - p_s, w)
+        mujoco.mju_cross(c2, d.site_xpos[self._ee_site] - p_s, F)
+        out = np.empty(6)
+        out[:3] = F
+        out[3:] = -t_par - c1 - c2
+        return out
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warning counters since the last reset: BADQPOS, BADQVEL, BADQACC, BADCTRL."""
@@ -460,7 +465,9 @@ class SimWorld:
         f = self._ee_wrench[:3]
         r = d.site_xpos[self._ee_site] - d.xipos[self._hand_body]
         self._xfrc[:3] = f
-        self._xfrc[3:] = self._ee_wrench[3:] + np.cross(r, f)
+        c = np.empty(3)
+        mujoco.mju_cross(c, r, f)
+        self._xfrc[3:] = self._ee_wrench[3:] + c
 
     # ----------------------------------------------------------- grasp, scene
     def grasp(self, body: str) -> None:

@@ -128,7 +128,10 @@ def read_bvh(path: str | Path, scale: float = 1.0) -> MocapTrial:
     points = {k: (v @ Y_UP_TO_Z_UP.T) * scale for k, v in positions.items()}
     rate = 1.0 / frame_time
     return MocapTrial(
-        time=np.arange(len(motion)) * frame_time, points=points, rate=rate, source=str(path)
+        time=np.arange(len(motion), dtype=np.float64) * frame_time,
+        points=points,
+        rate=rate,
+        source=str(path),
     )
 
 

@@ -123,7 +123,7 @@ def rotate2(v: FloatArray, angle: float) -> FloatArray:
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
 
 
-REQUIRED = ("l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", "r_ankle")
+REQUIRED: tuple[str, ...] = ("l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", "r_ankle")
 REQUIRED += ("l_heel", "r_heel", "l_toe", "r_toe")
 
 

@@ -24,6 +24,7 @@ import csv
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -56,7 +57,7 @@ def offline_dynamic_cop(com: FloatArray, rate: float, window_s: float = 0.11) ->
     return cop
 
 
-def _rmse(err: FloatArray, mask: FloatArray) -> list[float]:
+def _rmse(err: FloatArray, mask: np.ndarray) -> list[float]:
     e = err[mask]
     return [float(np.sqrt(np.mean(e[:, k] ** 2))) for k in range(2)]
 
@@ -80,7 +81,7 @@ def run_cop(
             com[i] = r.com
     cop_est = offline_dynamic_cop(com, trial.rate)
     online = CopPipeline(replace(cfg, dynamic=True))
-    rows = []
+    rows: list[Any] = []
     cop_online = np.full((n, 2), np.nan)
     for i, f in enumerate(frames):
         t = float(trial.time[i])

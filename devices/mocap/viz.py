@@ -73,7 +73,9 @@ class MocapViz:
                 "operator/com",
                 t,
                 rr.Points3D(
-                    [com, [com[0], com[1], 0.0]], radii=0.02, colors=[[255, 200, 0], [255, 200, 0]]
+                    np.array([com, [com[0], com[1], 0.0]]),
+                    radii=0.02,
+                    colors=[[255, 200, 0], [255, 200, 0]],
                 ),
             )
             sink.log(

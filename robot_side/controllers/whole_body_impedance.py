@@ -301,6 +301,7 @@ class WholeBodyImpedance:
             if _k.all_finite(D):
                 self._D = D
         for _ in range(2 if first else 1):
+            assert self._D is not None  # set above on the first tick
             _k.whole_body_torque(
                 self.mobile,
                 model.M,
