@@ -13,12 +13,32 @@ from robot_side.model import JOINT_NAMES
 
 NAMES = list(JOINT_NAMES)
 CASES = {
-    "pose": (cdr_fixed.pose_stamped("world"), 7, lambda t, v: m.pose_stamped(t, "world", v[:3], v[3:])),
-    "twist": (cdr_fixed.twist_stamped("base"), 6, lambda t, v: m.twist_stamped(t, "base", v[:3], v[3:])),
-    "wrench": (cdr_fixed.wrench_stamped("world"), 6, lambda t, v: m.wrench_stamped(t, "world", v[:3], v[3:])),
-    "stiffness": (cdr_fixed.stiffness("world"), 36, lambda t, v: m.stiffness(t, "world", v.reshape(6, 6))),
-    "joints": (cdr_fixed.joint_state(NAMES), 30, lambda t, v: m.joint_state(t, NAMES, v[:10], v[10:20], v[20:])),
-}  # fmt: skip
+    "pose": (
+        cdr_fixed.pose_stamped("world"),
+        7,
+        lambda t, v: m.pose_stamped(t, "world", v[:3], v[3:]),
+    ),
+    "twist": (
+        cdr_fixed.twist_stamped("base"),
+        6,
+        lambda t, v: m.twist_stamped(t, "base", v[:3], v[3:]),
+    ),
+    "wrench": (
+        cdr_fixed.wrench_stamped("world"),
+        6,
+        lambda t, v: m.wrench_stamped(t, "world", v[:3], v[3:]),
+    ),
+    "stiffness": (
+        cdr_fixed.stiffness("world"),
+        36,
+        lambda t, v: m.stiffness(t, "world", v.reshape(6, 6)),
+    ),
+    "joints": (
+        cdr_fixed.joint_state(NAMES),
+        30,
+        lambda t, v: m.joint_state(t, NAMES, v[:10], v[10:20], v[20:]),
+    ),
+}
 
 
 @pytest.mark.parametrize("name", list(CASES))
