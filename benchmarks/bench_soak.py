@@ -50,6 +50,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "blas": {"gc_freeze": True, "gc_disable": True, "blas1": False, "spin": 2e-4},
     "spin": {"gc_freeze": True, "gc_disable": True, "blas1": True, "spin": 1e-3},
     "fifo": {"gc_freeze": True, "gc_disable": True, "blas1": True, "spin": 2e-4, "fifo": 50},
+    "spin_fifo": {"gc_freeze": True, "gc_disable": True, "blas1": True, "spin": 1e-3, "fifo": 50},
 }
 
 

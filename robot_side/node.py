@@ -77,6 +77,8 @@ class NodeConfig:
     gc_every: float = 1.0
     spin: float = 2e-4
     """s of wall time the real-time loop busy-waits before each deadline (the rest sleeps)."""
+    lockstep_spin: float = 0.005
+    """s the lockstep loop busy-polls for the acks of a period before it polls every 0.2 ms."""
     rt_priority: int | None = None
     """SCHED_FIFO priority (1..99) for the loop thread in real time (None: the normal
     scheduler). Needs root or CAP_SYS_NICE; without them the loop runs normally and
@@ -147,8 +149,9 @@ class RobotNode:
         self._acks: dict[str, float] = {}
         self._ack_cv = threading.Condition()
         self._unresponsive: set[str] = set()  # lockstep sources not waited for (lost, timed out)
-        if self.cfg.lockstep:
-            bus.subscribe_callback(f"hitl/{bus.robot}/cmd/ack", self._on_ack)
+        # lockstep acks: a FIFO the loop thread polls itself while it waits (see
+        # _publish_clock_until_acked), so the loop never sleeps through a period
+        self._ack_sub = bus.subscribe_events("cmd", "ack") if self.cfg.lockstep else None
         bus.subscribe_liveliness(None, self._on_liveliness)
         self._stop = threading.Event()
         self.received = 0
@@ -163,18 +166,20 @@ class RobotNode:
         self.loop_rate_hz = 0.0
 
     # --------------------------------------------------------------- intake
-    def _on_ack(self, sample: Any) -> None:
-        try:
-            msg = m.decode(sample.payload.to_bytes(), "hitl_msgs/msg/ClockAck")
-        except Exception:  # noqa: BLE001
-            self.intake.rejected.add("decode")
-            return
-        with self._ack_cv:
-            self._acks[msg.source] = max(
-                self._acks.get(msg.source, -1.0), m.time_to_stamp(msg.header.stamp)
-            )
-            self._unresponsive.discard(msg.source)
-            self._ack_cv.notify_all()
+    def _take_acks(self) -> None:
+        """Every pending ``cmd/ack`` into ``_acks`` (the newest time per source)."""
+        sub = self._ack_sub
+        while sub is not None and (sample := sub.try_recv()) is not None:
+            try:
+                msg = m.decode(sample.payload.to_bytes(), "hitl_msgs/msg/ClockAck")
+            except Exception:  # noqa: BLE001
+                self.intake.rejected.add("decode")
+                continue
+            with self._ack_cv:
+                self._acks[msg.source] = max(
+                    self._acks.get(msg.source, -1.0), m.time_to_stamp(msg.header.stamp)
+                )
+                self._unresponsive.discard(msg.source)
 
     def _on_liveliness(self, sample: Any) -> None:
         """Liveliness of ``hitl/<robot>/alive/<node>`` (Zenoh thread)."""
@@ -467,27 +472,44 @@ class RobotNode:
         """Publish clock t and wait for every expected source's ack of t; the clock is re-sent
         every 50 ms of waiting (a source that joins late sees it). A source whose liveliness
         was lost, or that has not answered within ``ack_timeout``, is not waited for until it
-        acknowledges again. False only on stop."""
+        acknowledges again. False only on stop.
+
+        The wait polls the ack FIFO: busily for the first ``lockstep_spin`` s (an ack normally
+        comes within a millisecond, and a thread that sleeps comes back to a cold CPU: the
+        next ten ticks then run up to twice as slow on a virtual machine), then every 0.2 ms.
+        The poll is a Rust call that does not need a Python callback, so spinning does not
+        hold back the ack."""
         eps = 1e-9
+        sources = self.cfg.lockstep_sources
 
         def acked() -> bool:
             return self._stop.is_set() or all(
-                self._acks.get(src, -1.0) >= t - eps or src in self._unresponsive
-                for src in self.cfg.lockstep_sources
+                self._acks.get(src, -1.0) >= t - eps or src in self._unresponsive for src in sources
             )
 
-        deadline = time.monotonic() + self.cfg.ack_timeout
+        now = time.monotonic
+        start = now()
+        deadline = start + self.cfg.ack_timeout
+        spin_until = start + self.cfg.lockstep_spin
         while True:
             self._clock_pub.put(m.clock(t))
-            with self._ack_cv:
-                if self._ack_cv.wait_for(acked, timeout=0.05):
+            resend = now() + 0.05
+            while True:
+                self._take_acks()
+                if acked():
                     return not self._stop.is_set()
-                if time.monotonic() > deadline:
+                tn = now()
+                if tn > deadline:
                     self.ack_timeouts += 1
-                    for src in self.cfg.lockstep_sources:
-                        if self._acks.get(src, -1.0) < t - eps:
-                            self._unresponsive.add(src)
+                    with self._ack_cv:
+                        for src in sources:
+                            if self._acks.get(src, -1.0) < t - eps:
+                                self._unresponsive.add(src)
                     return not self._stop.is_set()
+                if tn > resend:
+                    break
+                if tn > spin_until:
+                    time.sleep(2e-4)
 
 
 def set_fifo_priority(priority: int) -> str:
