@@ -9,6 +9,7 @@ deadline in the future (no catch-up bursts); late ticks are counted as overruns.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -28,8 +29,8 @@ class WallClock:
     """Monotonic wall time (s since construction), scaled by ``realtime_factor``.
 
     ``realtime_factor=4`` makes one second of this clock pass in 0.25 s of wall time.
-    ``wait_until`` sleeps the coarse part of the wait and spins the last ``spin`` seconds,
-    which keeps a 1 kHz loop on time in Python.
+    ``wait_until`` sleeps the coarse part of the wait and spins the last ``spin`` seconds
+    (calling ``sched_yield``), which keeps a 1 kHz loop on time in Python.
     """
 
     def __init__(self, realtime_factor: float = 1.0, spin: float = 2e-4) -> None:
@@ -47,8 +48,11 @@ class WallClock:
         remaining = wall_deadline - time.perf_counter()
         if remaining > self.spin:
             time.sleep(remaining - self.spin)
+        # the last part busy, yielding the CPU to any other runnable thread: the core stays
+        # awake (a thread that sleeps comes back to a cold CPU, and on a virtual machine its
+        # next tick runs up to 3x slower) without holding back whoever needs it
         while time.perf_counter() < wall_deadline:
-            pass
+            os.sched_yield()
 
 
 class SimClock:
