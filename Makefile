@@ -23,9 +23,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-## Long soaks, not in CI.
+## Long soaks, not in CI: 100 operator kill/stop trials, then 10 min of the robot at 1 kHz in real
+## time with an operator and the recorder (benchmarks/bench_soak.py; SOAK_ARGS="--minutes 1
+## --variants all" for the ablation of each timekeeping aid).
 soak: $(STAMP)
 	$(PY) -m pytest -q -m soak -o addopts=""
+	$(PY) benchmarks/bench_soak.py $(SOAK_ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

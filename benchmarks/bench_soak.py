@@ -20,6 +20,7 @@ Variants (each a fresh robot process, so that the BLAS thread count can differ):
     python benchmarks/bench_soak.py --minutes 10                      # the full soak (default)
     python benchmarks/bench_soak.py --minutes 1 --variants all        # 60 s of each variant
     python benchmarks/bench_soak.py --minutes 1 --no-recorder --json
+    python benchmarks/bench_soak.py --cold-cpu                        # why sleeping costs
 
 The operator is a synthetic teleoperation that never ends (the EE target on a 5 cm circle,
 0.2 Hz; the base driven back and forth, ±0.1 m/s; the stiffness between 500 and 1500 N/m;
@@ -62,17 +63,13 @@ def role_operator(endpoint: str) -> None:
     from hitl.bus import Bus, BusConfig
     from hitl.commands import BaseWrenchCommand, Mode, ModeCommand, PoseCommand, StiffnessCommand
     from hitl.operator import OperatorConfig, OperatorNode
+    from hitl.streams import command_types
 
     class EndlessTeleop(Device):
         """Manipulation forever: EE circle (5 cm, 0.2 Hz), base ±0.1 m/s, K 500..1500 N/m."""
 
         name = "endless"
-        output_streams = {
-            "pose": "geometry_msgs/msg/PoseStamped",
-            "base_wrench": "geometry_msgs/msg/WrenchStamped",
-            "stiffness": "hitl_msgs/msg/Stiffness",
-            "mode": "hitl_msgs/msg/Mode",
-        }
+        output_streams = command_types("pose", "base_wrench", "stiffness", "mode")
 
         def __init__(self) -> None:
             super().__init__()
@@ -188,6 +185,39 @@ def role_robot(endpoint: str, seconds: float, variant: str, out: str) -> None:
     bus.close()
 
 
+# ------------------------------------------------------------------- cold CPU check
+def cold_cpu(n: int = 3000, idle: float = 6e-4) -> dict[str, dict[str, float]]:
+    """RobotCore.tick (µs, p50/p99) in a tight loop and after ``idle`` s spent three ways:
+    sleeping, spinning in Python, spinning with sched_yield (in this process, no bus)."""
+    import numpy as np
+
+    from robot_side.core import RobotConfig, RobotCore
+
+    core = RobotCore(RobotConfig(scene="table", initial_base=(-1.0, 0.0, 0.0)))
+    core.run(0.3)
+    out = {}
+    for way in ("tight", "sleep", "spin", "yield"):
+        ts = np.empty(n)
+        for i in range(n):
+            t_end = time.perf_counter() + idle
+            if way == "sleep":
+                time.sleep(idle)
+            elif way == "spin":
+                while time.perf_counter() < t_end:
+                    pass
+            elif way == "yield":
+                while time.perf_counter() < t_end:
+                    os.sched_yield()
+            t0 = time.perf_counter()
+            core.tick()
+            ts[i] = time.perf_counter() - t0
+        out[way] = {
+            "p50_us": round(float(np.median(ts)) * 1e6, 1),
+            "p99_us": round(float(np.percentile(ts, 99)) * 1e6, 1),
+        }
+    return out
+
+
 # -------------------------------------------------------------------------- driver
 def _recorder_available() -> bool:
     try:
@@ -276,6 +306,11 @@ def main() -> int:
     p.add_argument("--no-recorder", action="store_true")
     p.add_argument("--no-operator", action="store_true")
     p.add_argument("--json", action="store_true")
+    p.add_argument(
+        "--cold-cpu",
+        action="store_true",
+        help="only: the tick after sleeping, spinning or yielding 0.6 ms (no processes)",
+    )
     p.add_argument("--role", choices=["driver", "robot", "operator"], default="driver")
     p.add_argument("--endpoint", default=None)
     p.add_argument("--seconds", type=float, default=60.0)
@@ -287,6 +322,11 @@ def main() -> int:
         return 0
     if args.role == "operator":
         role_operator(args.endpoint)
+        return 0
+    if args.cold_cpu:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        for way, r in cold_cpu().items():
+            print(f"tick after {way:6s}: p50 {r['p50_us']:.0f} µs, p99 {r['p99_us']:.0f} µs")
         return 0
     names = list(VARIANTS) if args.variants == "all" else args.variants.split(",")
     recorder = not args.no_recorder and _recorder_available()

@@ -21,6 +21,7 @@ import numpy as np
 
 from devices.base import Device, DeviceOutput
 from hitl.commands import BaseWrenchCommand, Mode, ModeCommand, PoseCommand, StiffnessCommand
+from hitl.streams import command_types
 
 
 def min_jerk(s: float) -> tuple[float, float]:
@@ -54,12 +55,7 @@ class ScriptedOperator(Device):
     """Synthetic source of the spine: publishes pose, base_wrench, stiffness and mode."""
 
     name = "scripted"
-    output_streams = {
-        "pose": "geometry_msgs/msg/PoseStamped",
-        "base_wrench": "geometry_msgs/msg/WrenchStamped",
-        "stiffness": "hitl_msgs/msg/Stiffness",
-        "mode": "hitl_msgs/msg/Mode",
-    }
+    output_streams = command_types("pose", "base_wrench", "stiffness", "mode")
 
     def __init__(
         self,

@@ -25,18 +25,14 @@ from devices.base import Device, DeviceOutput
 from devices.emg.planner import HandMotionPlanner
 from devices.emg.stiffness import rotation_z
 from hitl.commands import Mode, ModeCommand
+from hitl.streams import command_types
 
 
 class TeleopOperator(Device):
     """Mocap (+ EMG) + motion planner. ``observe`` receives the robot's EE pose feedback."""
 
     name = "teleop"
-    output_streams = {
-        "base_wrench": "geometry_msgs/msg/WrenchStamped",
-        "mode": "hitl_msgs/msg/Mode",
-        "pose": "geometry_msgs/msg/PoseStamped",
-        "stiffness": "hitl_msgs/msg/Stiffness",
-    }
+    output_streams = command_types("base_wrench", "mode", "pose", "stiffness")
 
     def __init__(
         self, mocap: Device, emg: Device | None = None, planner: HandMotionPlanner | None = None

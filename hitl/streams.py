@@ -179,6 +179,12 @@ def stream(kind: str, name: str) -> Stream:
     raise KeyError(f"unknown stream {kind}/{name}")
 
 
+def command_types(*names: str) -> dict[str, str]:
+    """{stream: ROS 2 message type} of the operator streams ``names`` (a device's
+    ``output_streams``)."""
+    return {n: stream("cmd", n).msgtype for n in names}
+
+
 def markdown_table() -> str:
     rows = ["| stream | key | message type | rate | frame | units |", "|---|---|---|---|---|---|"]
     for s in STREAMS:

@@ -30,32 +30,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from devices.mocap.keypoints import CANONICAL
 from devices.mocap.trial import FloatArray
 
 MODEL_PATH = Path(__file__).parent / "assets" / "operator.xml"
-SITES = (
-    "pelvis",
-    "l_hip",
-    "r_hip",
-    "l_knee",
-    "r_knee",
-    "l_ankle",
-    "r_ankle",
-    "l_heel",
-    "r_heel",
-    "l_toe",
-    "r_toe",
-    "neck",
-    "head_top",
-    "l_shoulder",
-    "r_shoulder",
-    "l_elbow",
-    "r_elbow",
-    "l_wrist",
-    "r_wrist",
-    "l_hand",
-    "r_hand",
-)
+SITES = CANONICAL[: CANONICAL.index("r_hand") + 1]
+"""The operator model's keypoint sites: the canonical keypoints from the pelvis to the hands
+(devices/mocap/keypoints.py; the model has no pelvis landmarks)."""
 FOOT_HALF_WIDTH = 0.045
 """Half width (m) of the model's foot boxes; heel/toe sites are at the boxes' ends."""
 
