@@ -227,7 +227,9 @@ def _recorder_available() -> bool:
     return True
 
 
-def run_variant(variant: str, seconds: float, recorder: bool, operator: bool) -> dict[str, Any]:
+def run_variant(
+    variant: str, seconds: float, recorder: bool, operator: bool, nice_others: int = 0
+) -> dict[str, Any]:
     from hitl.bus import free_endpoint
 
     endpoint = free_endpoint()
@@ -250,6 +252,7 @@ def run_variant(variant: str, seconds: float, recorder: bool, operator: bool) ->
             subprocess.Popen(
                 [*me, "--role", "operator", "--endpoint", endpoint],
                 cwd=ROOT,
+                preexec_fn=(lambda: os.nice(nice_others)) if nice_others else None,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
             )
@@ -260,6 +263,7 @@ def run_variant(variant: str, seconds: float, recorder: bool, operator: bool) ->
                 [sys.executable, "-m", "hitl.cli", "record", "--connect", endpoint]
                 + ["--out", str(tmp / "soak.mcap"), "--until-robot-exits"],
                 cwd=ROOT,
+                preexec_fn=(lambda: os.nice(nice_others)) if nice_others else None,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
             )
@@ -276,6 +280,7 @@ def run_variant(variant: str, seconds: float, recorder: bool, operator: bool) ->
                 p.kill()
     res = json.loads(out.read_text())
     res["operator"] = operator
+    res["nice_others"] = nice_others
     res["recorder"] = recorder
     mcap = tmp / "soak.mcap"
     if mcap.exists():
@@ -292,6 +297,7 @@ def _line(name: str, r: dict[str, Any]) -> str:
         f" gc pauses {r['gc_pauses']} (max {r['gc_pause_max_us']:.0f} µs);"
         f" {r['containers_per_tick_p50']} containers/tick;"
         f" watchdog trips {r['watchdog_trips']}; recorder {'on' if r['recorder'] else 'off'}"
+        f"{'; others nice +' + str(r['nice_others']) if r.get('nice_others') else ''}"
     )
 
 
@@ -305,6 +311,13 @@ def main() -> int:
     )
     p.add_argument("--no-recorder", action="store_true")
     p.add_argument("--no-operator", action="store_true")
+    p.add_argument(
+        "--nice-others",
+        type=int,
+        default=0,
+        metavar="N",
+        help="start the operator and the recorder with niceness +N (the robot keeps 0)",
+    )
     p.add_argument("--json", action="store_true")
     p.add_argument(
         "--cold-cpu",
@@ -334,7 +347,7 @@ def main() -> int:
         print("bench_soak: hitl.record not available: running without a recorder", flush=True)
     results = []
     for name in names:
-        r = run_variant(name, args.minutes * 60.0, recorder, not args.no_operator)
+        r = run_variant(name, args.minutes * 60.0, recorder, not args.no_operator, args.nice_others)
         results.append(r)
         print(_line(name, r), flush=True)
     if args.json:
