@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import heapq
 import math
 import os
 import threading
@@ -115,7 +116,12 @@ class RobotNode:
         self.intake = CommandIntake(limits=limits, clock=lambda: self.core.time)
         self.safety = SafetySupervisor(core, self.cfg.safety, self.intake, robot_node=bus.node)
         self.timing = TickTiming(1.0 / core.cfg.rate_hz)
-        self._setpoint_subs = {s: bus.subscribe_latest("cmd", s) for s in SETPOINT_STREAMS}
+        # real time: setpoints latest-only. Lockstep: every sample in order (a source may publish
+        # ahead of the clock; each input waits in _pending until the clock reaches its stamp)
+        subscribe = bus.subscribe_events if self.cfg.lockstep else bus.subscribe_latest
+        self._setpoint_subs = {s: subscribe("cmd", s) for s in SETPOINT_STREAMS}
+        self._pending: list[tuple[float, int, int, Any, str]] = []
+        self._pending_n = 0
         self._event_subs = {s: bus.subscribe_events("cmd", s) for s in EVENT_STREAMS}
         # lockstep is lossless: state publishers block instead of dropping under congestion,
         # so two lockstep runs publish (and record) the same samples
@@ -197,7 +203,13 @@ class RobotNode:
                 self._ack_cv.notify_all()
 
     def drain(self) -> int:
-        """Take every pending command through validation into the core. Returns how many."""
+        """Take every pending command through validation into the core. Returns how many.
+
+        Lockstep: every command is validated on arrival and applied once the clock reaches its
+        stamp, in the order (stamp, stream, arrival): the same order whatever the timing of
+        the arrivals, so a source may publish ahead of the clock (``hitl replay`` does)."""
+        if self.cfg.lockstep:
+            return self._drain_lockstep()
         n = 0
         for stream, sub in self._event_subs.items():
             while (s := sub.try_recv()) is not None:
@@ -207,6 +219,36 @@ class RobotNode:
             if s is not None:
                 n += self._take(stream, s)
         return n
+
+    def _drain_lockstep(self) -> int:
+        pending = self._pending
+        rank = 0
+        for subs in (self._event_subs, self._setpoint_subs):
+            for stream, sub in subs.items():
+                while (sample := sub.try_recv()) is not None:
+                    cmd = self._accept(stream, sample)
+                    if cmd is not None:
+                        self._pending_n += 1
+                        heapq.heappush(
+                            pending,
+                            (cmd.stamp, rank, self._pending_n, cmd, self.intake.last_source),
+                        )
+                rank += 1
+        n = 0
+        due = self.core.time + 1e-6
+        while pending and pending[0][0] <= due:
+            _, _, _, cmd, source = heapq.heappop(pending)
+            self.safety.take(cmd, source)
+            n += 1
+        return n
+
+    def _accept(self, stream: str, sample: Any) -> Any:
+        att = sample.attachment
+        cmd = self.intake.accept(
+            stream, sample.payload.to_bytes(), att.to_bytes() if att is not None else None
+        )
+        self.received += 1
+        return cmd
 
     def _take(self, stream: str, sample: Any) -> int:
         att = sample.attachment

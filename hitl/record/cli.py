@@ -104,6 +104,7 @@ def run_with_robot(
     progress: bool | None = None,
     record: str | Path | None = None,
     loop: bool = False,
+    lookahead: float = 0.05,
 ) -> dict[str, Any]:
     """Replay ``path`` against a ``hitl robot`` process started here on a free loopback port.
 
@@ -188,6 +189,7 @@ def run_with_robot(
                 end_s=length,
                 wait_robot=min(timeout, 120.0),
                 progress=progress,
+                lookahead=lookahead,
             ),
         )
         stats = rp.run()
@@ -352,6 +354,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             node=args.node,
             duration=args.duration,
             progress=progress,
+            lookahead=args.lookahead,
         )
         print(json.dumps({k: v for k, v in res.items() if k != "robot_output"}), flush=True)
         if res["returncode"] != 0:
@@ -373,6 +376,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             end_s=args.duration,
             wait_robot=args.wait_robot,
             progress=progress,
+            lookahead=args.lookahead,
         ),
     )
 
@@ -432,6 +436,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--loop", action="store_true", help="start over at the end (new source)")
     p.add_argument("--only", default=None, metavar="STREAMS", help="e.g. pose,stiffness")
     p.add_argument("--lockstep", action="store_true", help="follow the robot's state/clock")
+    p.add_argument(
+        "--lookahead",
+        type=float,
+        default=0.05,
+        metavar="S",
+        help="lockstep: s published ahead of the robot's clock, each input stamped with its due"
+        " time (default 0.05; 0: only up to the clock; must be < 0.1)",
+    )
     p.add_argument("--duration", type=float, default=None, help="s of session time to replay")
     p.add_argument("--timeline", choices=["auto", "ack", "receive"], default="auto")
     p.add_argument("--node", default=DEFAULT_NODE, help="node id (acks, liveliness)")

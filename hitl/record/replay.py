@@ -19,8 +19,11 @@ since it arrived (or, with no robot state seen, the recorded relative time).
 
 **Lockstep** (:meth:`Replayer.run` with ``lockstep=True``): the robot (``hitl robot --lockstep
 --lockstep-sources replay``) owns the clock; for every new ``state/clock`` t the replay
-publishes every input due at or before t, then acknowledges t on ``cmd/ack``. No wall time
-enters, so two replays of one session give bit-identical robot trajectories.
+publishes every input due at or before t + ``lookahead`` (50 ms), each stamped with its due
+time, then acknowledges t + ``lookahead`` on ``cmd/ack``. The robot applies each input once its
+clock reaches the stamp, so it need not wait for the replay each period, and the trajectory is
+the one a replay without lookahead gives. No wall time enters, so two replays of one session
+give bit-identical robot trajectories.
 """
 
 from __future__ import annotations
@@ -211,6 +214,7 @@ class _LockstepState:
     last_t: int = -1
     i: int = 0
     finishing: bool = False
+    ahead_ns: int = 0
 
 
 @dataclass(kw_only=True)
@@ -227,6 +231,15 @@ class ReplayConfig:
     end_s: float | None = None
     wait_robot: float = 30.0
     progress: bool | None = None
+    lookahead: float = 0.05
+    """Lockstep: s of session time published ahead of the robot's clock (each input stamped
+    with its own due time, which the robot applies it at), and acknowledged; the robot then
+    does not wait for the replay each period. 0: publish and acknowledge only up to the
+    clock. Below the robot's staleness bound (0.1 s), which refuses stamps further ahead."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.lookahead < 0.1:
+            raise ValueError("lookahead must be in [0, 0.1) s")
 
 
 class Replayer:
@@ -353,7 +366,7 @@ class Replayer:
         """The clock callback does the work (no thread hand-off per tick); this thread waits
         for the end and draws the progress bar."""
         end = self._end_ns()
-        self._ls = _LockstepState(end_ns=end)
+        self._ls = _LockstepState(end_ns=end, ahead_ns=int(round(self.cfg.lookahead * 1e9)))
         bar = self._bar(end * 1e-9 if end is not None else None)
         self._clock_sub = self.bus.subscribe_callback(
             keys.state(self.bus.robot, "clock"), self._on_clock
@@ -386,7 +399,10 @@ class Replayer:
                 return
             if t > ls.last_t:
                 self._advance(t)
-            self._ack_pub.put_bytes(sc.with_stamp(self._ack_template, "hitl_msgs/msg/ClockAck", t))
+            ack = t + ls.ahead_ns
+            self._ack_pub.put_bytes(
+                sc.with_stamp(self._ack_template, "hitl_msgs/msg/ClockAck", ack)
+            )
             self.stats.acks += 1
             if ls.finishing:
                 ls.done.set()
@@ -401,9 +417,14 @@ class Replayer:
             self._new_pass()
         assert ls.session_t0 is not None
         while True:
-            rel = t - ls.start
+            # inputs due up to the clock plus the lookahead (not past the end), each stamped
+            # with its due time on the robot's clock (never before the clock)
+            rel = t - ls.start + ls.ahead_ns
+            if ls.end_ns is not None and not self.cfg.loop:
+                rel = min(rel, ls.end_ns - (ls.start - ls.session_t0))
             while ls.i < n and inputs[ls.i].t_ns <= rel + TOL_NS:
-                self._publish(inputs[ls.i], t)
+                inp = inputs[ls.i]
+                self._publish(inp, max(t, ls.start + inp.t_ns))
                 ls.i += 1
             if self.cfg.loop and ls.i >= n and rel + TOL_NS >= dur and dur > 0:
                 ls.start += dur

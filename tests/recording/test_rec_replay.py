@@ -91,12 +91,17 @@ def _state_hashes(path: Path) -> dict[str, dict[int, str]]:
 
 
 def test_two_lockstep_replays_of_a_session_give_bit_identical_robot_trajectories(tmp_path):
+    """Also with and without the lookahead: inputs published 50 ms ahead of the robot's clock
+    are applied at their stamps, exactly where inputs published at the clock are."""
     runs = []
-    for k in range(2):
-        res = run_with_robot(DEMO, duration=3.0, record=tmp_path / f"r{k}.mcap", progress=False)
+    for k, ahead in enumerate((0.05, 0.05, 0.0)):
+        res = run_with_robot(
+            DEMO, duration=3.0, record=tmp_path / f"r{k}.mcap", progress=False, lookahead=ahead
+        )
         assert res["returncode"] == 0, res["robot_output"]
         runs.append((res, _state_hashes(tmp_path / f"r{k}.mcap")))
-    (a, ha), (b, hb) = runs
+    (a, ha), (b, hb), (c, hc) = runs
+    assert hc == hb, "without the lookahead the trajectory differs"
     published = sum(a["replay"]["published"].values())
     assert published > 800  # pose, base_wrench, stiffness at 100 Hz + the mode event
     for res in (a, b):
@@ -186,7 +191,9 @@ def test_loop_passes_are_new_sources_the_robot_accepts_and_only_filters(endpoint
     try:
         assert rec.wait_for_robot(60)
         plan = schedule(reader.load(path), only=["stiffness"])
-        rp = Replayer(bus, plan, ReplayConfig(lockstep=True, loop=True, progress=False))
+        # lookahead 0: every input published is due by the robot's last clock (counted below)
+        cfg = ReplayConfig(lockstep=True, loop=True, progress=False, lookahead=0.0)
+        rp = Replayer(bus, plan, cfg)
         stats = rp.run()
         out, _ = robot.communicate(timeout=120)
     finally:
