@@ -47,6 +47,18 @@ def test_bad_input_gives_a_clear_error_and_exit_code_2(tmp_path):
     assert p.returncode == 2 and "not found" in p.stderr
 
 
+def test_impossible_loop_and_replay_settings_are_refused_at_start(endpoint):
+    """A negative busy-wait would sleep past every deadline; a priority outside 1..99 and a
+    lookahead past the robot's staleness bound cannot work: each is named, exit code 2."""
+    p = hitl("robot", "--listen", endpoint, "--headless", "--scene", "empty", "--spin", "-0.001")
+    assert p.returncode == 2 and "spin must be" in p.stderr
+    p = hitl("robot", "--listen", endpoint, "--headless", "--scene", "empty", "--rt-priority", "0")
+    assert p.returncode == 2 and "1..99" in p.stderr
+    demo = str(ROOT / "recordings" / "demo" / "session.mcap")
+    p = hitl("replay", demo, "--lockstep", "--lookahead", "0.2", "--connect", endpoint)
+    assert p.returncode == 2 and "lookahead must be in [0, 0.1)" in p.stderr
+
+
 def test_operator_without_robot_says_so(endpoint):
     p = hitl("operator", "--connect", endpoint, "--wait-robot", "1")
     assert p.returncode == 2 and "no robot alive" in p.stderr

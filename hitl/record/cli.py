@@ -470,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, ValueError) as exc:  # a missing file, a bad setting: say which
         print(f"hitl: {exc}", file=sys.stderr)
         return 2
 
