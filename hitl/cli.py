@@ -20,10 +20,14 @@ import threading
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+# single-threaded BLAS (robot_side/SAFETY.md §5): OpenBLAS reads this when NumPy loads, so it is
+# set before anything imports NumPy (``hitl``'s console script and ``python -m hitl.cli``)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from hitl import bus as busmod
-from hitl import feedback as fb
+import numpy as np  # noqa: E402
+
+from hitl import bus as busmod  # noqa: E402
+from hitl import feedback as fb  # noqa: E402
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -756,14 +760,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    args = build_parser().parse_args(argv)
+def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the chosen command; a missing file or an impossible setting is
+    reported in one line (``hitl: <reason>``) with exit code 2."""
+    args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (FileNotFoundError, ValueError) as exc:  # a missing file, a bad setting: say which
+    except (FileNotFoundError, ValueError) as exc:
         print(f"hitl: {exc}", file=sys.stderr)
         return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    return dispatch(build_parser(), argv)
 
 
 if __name__ == "__main__":

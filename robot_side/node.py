@@ -251,11 +251,7 @@ class RobotNode:
         return cmd
 
     def _take(self, stream: str, sample: Any) -> int:
-        att = sample.attachment
-        cmd = self.intake.accept(
-            stream, sample.payload.to_bytes(), att.to_bytes() if att is not None else None
-        )
-        self.received += 1
+        cmd = self._accept(stream, sample)
         if cmd is None:
             return 0
         self.safety.take(cmd, self.intake.last_source)
