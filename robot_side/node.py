@@ -47,7 +47,7 @@ from hitl.bus import Bus
 from hitl.clock import RateLoop, SimClock, WallClock
 from hitl.commands import Mode, ModeCommand
 from hitl.validation import CommandIntake, IntakeLimits
-from robot_side.core import RobotConfig, RobotCore, RobotSnapshot, rot_to_quat
+from robot_side.core import RobotConfig, RobotCore, RobotSnapshot, rot_to_quat, rot_z
 from robot_side.model import JOINT_NAMES
 from robot_side.safety import SafetyConfig, SafetySupervisor
 
@@ -153,7 +153,7 @@ class RobotNode:
         self._mode_pub = bus.publisher("state", "mode", block=True)
         self._clock_pub = bus.publisher("state", "clock", block=True)
         self._acks: dict[str, float] = {}
-        self._ack_cv = threading.Condition()
+        self._ack_lock = threading.Lock()  # _acks, _unresponsive (loop and Zenoh threads)
         self._unresponsive: set[str] = set()  # lockstep sources not waited for (lost, timed out)
         # lockstep acks: a FIFO the loop thread polls itself while it waits (see
         # _publish_clock_until_acked), so the loop never sleeps through a period
@@ -181,7 +181,7 @@ class RobotNode:
             except Exception:  # noqa: BLE001
                 self.intake.rejected.add("decode")
                 continue
-            with self._ack_cv:
+            with self._ack_lock:
                 self._acks[msg.source] = max(
                     self._acks.get(msg.source, -1.0), m.time_to_stamp(msg.header.stamp)
                 )
@@ -198,9 +198,8 @@ class RobotNode:
             return
         self.safety.on_liveliness(node, alive)
         if not alive:
-            with self._ack_cv:
+            with self._ack_lock:
                 self._unresponsive.add(node)
-                self._ack_cv.notify_all()
 
     def drain(self) -> int:
         """Take every pending command through validation into the core. Returns how many.
@@ -302,7 +301,7 @@ class RobotNode:
 
         def base_pose() -> bytes:
             buf[:3] = (s.base_pose[0], s.base_pose[1], 0.0)
-            buf[3:7] = rot_to_quat(_rz(s.base_pose[2]))
+            buf[3:7] = rot_to_quat(rot_z(s.base_pose[2]))
             return e["base_pose"].encode(t, buf[:7])
 
         def base_twist() -> bytes:
@@ -398,8 +397,6 @@ class RobotNode:
     # ----------------------------------------------------------------- run
     def stop(self) -> None:
         self._stop.set()
-        with self._ack_cv:
-            self._ack_cv.notify_all()
 
     def run(
         self, duration: float | None = None, on_state: Callable[[RobotSnapshot], None] | None = None
@@ -539,7 +536,7 @@ class RobotNode:
                 tn = now()
                 if tn > deadline:
                     self.ack_timeouts += 1
-                    with self._ack_cv:
+                    with self._ack_lock:
                         for src in sources:
                             if self._acks.get(src, -1.0) < t - eps:
                                 self._unresponsive.add(src)
@@ -644,11 +641,6 @@ class TickTiming:
             "lateness_p99_us": 1e6 * self._quantile(self.lateness_hist, 0.99),
             "lateness_max_us": 1e6 * self.late_max,
         }
-
-
-def _rz(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def mode_command(mode: Mode, reason: str = "") -> ModeCommand:

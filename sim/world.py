@@ -282,6 +282,7 @@ class SimWorld:
         self._ee_wrench = np.zeros(6)
         self._ee_wrench_on = False
         self._xfrc = self.data.xfrc_applied[self._hand_body]
+        self._cross_buf = np.empty(3)  # r × f of the applied EE force, every tick it is on
         #: graspable body name -> id of its (inactive until grasped) hand weld
         self.grasp_welds: dict[str, int] = {}
         for e in range(m.neq):
@@ -465,7 +466,7 @@ class SimWorld:
         f = self._ee_wrench[:3]
         r = d.site_xpos[self._ee_site] - d.xipos[self._hand_body]
         self._xfrc[:3] = f
-        c = np.empty(3)
+        c = self._cross_buf
         mujoco.mju_cross(c, r, f)
         self._xfrc[3:] = self._ee_wrench[3:] + c
 
