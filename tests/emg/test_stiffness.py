@@ -27,11 +27,14 @@ def _is_spd(K: np.ndarray) -> bool:
     )
 
 
-# postures away from the straight-line elbow singularity (elbow >= 20 deg)
+# postures away from the straight-line elbow singularity (elbow >= 20 deg) and from the shoulder
+# chain's gimbal lock at 90 deg abduction, where the humerus lies along the flexion axis, so
+# that flexion and humeral rotation turn about one axis and no muscle can tell them apart
+# (K_q has rank 6 there: a property of the coordinates, not of the muscles)
 q_strategy = (
     st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7)
     .map(lambda u: LOWER + np.array(u) * (UPPER - LOWER))
-    .filter(lambda q: q[3] > np.radians(20))
+    .filter(lambda q: q[3] > np.radians(20) and abs(q[1] - np.pi / 2) > np.radians(5))
 )
 
 
@@ -157,3 +160,15 @@ def test_calibrate_tele_impedance_recovers_scale() -> None:
     c = calibrate_tele_impedance(model, postures, accs, measured)
     assert c == pytest.approx(2.5, rel=1e-9)
     np.testing.assert_allclose(model.endpoint_stiffness(postures[0], 0.3), measured[0], rtol=1e-9)
+
+
+def test_joint_stiffness_loses_one_rank_at_the_shoulders_gimbal_lock():
+    """At 90 deg abduction shoulder flexion (q1) and humeral rotation (q3) turn about one axis:
+    K_q's null direction mixes the two equally, whatever the muscles do."""
+    q = (LOWER + UPPER) / 2
+    q[1], q[3] = np.pi / 2, np.radians(90)
+    w, V = np.linalg.eigh(MODEL.joint_stiffness(q, 1.0))
+    assert w[0] < 1e-12 * w[-1] < w[1]
+    null = V[:, 0] * np.sign(V[0, 0])
+    np.testing.assert_allclose(np.abs(null[[0, 2]]), [np.sqrt(0.5)] * 2, atol=1e-6)
+    assert np.abs(null[[1, 3, 4, 5, 6]]).max() < 1e-6
