@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from hitl import commands as c
+
 
 @dataclass(frozen=True, slots=True)
 class Stream:
@@ -18,6 +20,7 @@ class Stream:
     units: str
     event: bool = False  # events are never latest-only: none may be lost
     doc: str = ""
+    command: type | None = None  # the hitl.commands class a cmd stream carries
 
 
 STREAMS: tuple[Stream, ...] = (
@@ -30,6 +33,7 @@ STREAMS: tuple[Stream, ...] = (
         "world",
         "m, unit quaternion",
         doc="EE target pose",
+        command=c.PoseCommand,
     ),
     Stream(
         "twist",
@@ -39,6 +43,7 @@ STREAMS: tuple[Stream, ...] = (
         "world",
         "m/s, rad/s",
         doc="EE target velocity (feed-forward, optional)",
+        command=c.TwistCommand,
     ),
     Stream(
         "stiffness",
@@ -48,6 +53,7 @@ STREAMS: tuple[Stream, ...] = (
         "world",
         "N/m, Nm/rad",
         doc="Cartesian stiffness K_d (6x6)",
+        command=c.StiffnessCommand,
     ),
     Stream(
         "base_wrench",
@@ -57,11 +63,29 @@ STREAMS: tuple[Stream, ...] = (
         "base",
         "N, N m",
         doc="direct base virtual torque tau_v^vir (force x, y; torque z)",
+        command=c.BaseWrenchCommand,
     ),
     Stream(
-        "hand", "cmd", "hitl_msgs/msg/HandCommand", "10-100 Hz", "-", "0..1", doc="hand closure"
+        "hand",
+        "cmd",
+        "hitl_msgs/msg/HandCommand",
+        "10-100 Hz",
+        "-",
+        "0..1",
+        doc="hand closure",
+        command=c.HandCommand,
     ),
-    Stream("mode", "cmd", "hitl_msgs/msg/Mode", "event", "-", "-", event=True, doc="mode request"),
+    Stream(
+        "mode",
+        "cmd",
+        "hitl_msgs/msg/Mode",
+        "event",
+        "-",
+        "-",
+        event=True,
+        doc="mode request",
+        command=c.ModeCommand,
+    ),
     Stream(
         "ack",
         "cmd",
@@ -183,6 +207,11 @@ def command_types(*names: str) -> dict[str, str]:
     """{stream: ROS 2 message type} of the operator streams ``names`` (a device's
     ``output_streams``)."""
     return {n: stream("cmd", n).msgtype for n in names}
+
+
+def command_classes() -> frozenset[type]:
+    """The :mod:`hitl.commands` classes that have a ``cmd`` stream on the bus."""
+    return frozenset(s.command for s in STREAMS if s.command is not None)
 
 
 def markdown_table() -> str:
