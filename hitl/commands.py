@@ -8,6 +8,7 @@ Units are SI; every value names its frame.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -91,8 +92,67 @@ class HandCommand:
     stamp: float = 0.0
 
 
+class IntentKind(StrEnum):
+    """What a user intent from the AR device is (thesis §4.1.2, Fig. 4.7)."""
+
+    VOICE = "voice"
+    """A keyword the headset's speech recogniser heard (``value``), with its confidence."""
+    GESTURE = "gesture"
+    """A hand gesture (``value`` tap or hold), on ``target`` if one was gazed at."""
+    GAZE = "gaze"
+    """The gazed target changed (``target``, empty for none), with the ray."""
+    PRESENCE = "presence"
+    """The headset went silent (``value`` lost) or came back (present)."""
+    HEARTBEAT = "heartbeat"
+    """The headset is alive (relayed at a low rate so the task machine can time it out)."""
+
+
+INTENT_VALUES: dict[IntentKind, frozenset[str] | None] = {
+    IntentKind.VOICE: None,  # any keyword matching KEYWORD_RE
+    IntentKind.GESTURE: frozenset({"tap", "hold"}),
+    IntentKind.GAZE: frozenset({""}),
+    IntentKind.PRESENCE: frozenset({"lost", "present"}),
+    IntentKind.HEARTBEAT: frozenset({""}),
+}
+"""The values each intent kind allows (None: a voice keyword, see ``KEYWORD_RE``)."""
+
+KEYWORD_RE = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
+"""A voice keyword: lowercase ASCII letter, then up to 31 letters, digits or underscores."""
+TARGET_RE = re.compile(r"^[A-Za-z0-9_.\-]{1,64}$")
+"""A named target (hologram or scene object) id."""
+
+
+@dataclass(frozen=True, slots=True)
+class IntentCommand:
+    """A user intent from the AR device (an event: never dropped; thesis §4.1.2, Fig. 4.7).
+
+    kind/value: see :class:`IntentKind` and ``INTENT_VALUES``. target: the named target gazed
+    at or acted on ("" for none). confidence: the voice recogniser's, in [0, 1] (1 otherwise).
+    origin (3,) m and direction (3,) unit vector: the gaze ray in the **robot's world frame**
+    (the AR bridge applies the headset-world registration), or both None. device: the
+    headset's session id; device_seq: its sequence number of this intent. stamp: when the
+    bridge received it, on the robot's clock (s).
+    """
+
+    kind: IntentKind
+    value: str = ""
+    target: str = ""
+    confidence: float = 1.0
+    origin: FloatArray | None = None
+    direction: FloatArray | None = None
+    device: str = ""
+    device_seq: int = 0
+    stamp: float = 0.0
+
+
 Command = (
-    PoseCommand | TwistCommand | StiffnessCommand | BaseWrenchCommand | ModeCommand | HandCommand
+    PoseCommand
+    | TwistCommand
+    | StiffnessCommand
+    | BaseWrenchCommand
+    | ModeCommand
+    | HandCommand
+    | IntentCommand
 )
 
 

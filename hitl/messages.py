@@ -93,6 +93,7 @@ class _T:
             "ClockAck": "hitl_msgs/msg/ClockAck",
             "RobotStatus": "hitl_msgs/msg/RobotStatus",
             "CenterOfPressure": "hitl_msgs/msg/CenterOfPressure",
+            "Intent": "hitl_msgs/msg/Intent",
         }
         cls = typestore().types[table[name]]
         setattr(self, name, cls)
@@ -162,6 +163,35 @@ def mode(t: float, mode_name: str, reason: str = "") -> Any:
 
 def hand(t: float, closure: float) -> Any:
     return T.HandCommand(header=header(t, ""), closure=float(closure))
+
+
+def intent(
+    t: float,
+    kind: str,
+    value: str = "",
+    target: str = "",
+    confidence: float = 1.0,
+    origin: np.ndarray | None = None,
+    direction: np.ndarray | None = None,
+    device: str = "",
+    device_seq: int = 0,
+) -> Any:
+    """An AR user intent (``hitl_msgs/msg/Intent``); the ray, when given, in the world frame."""
+    has_ray = origin is not None and direction is not None
+    o = np.asarray(origin, dtype=np.float64) if has_ray else np.zeros(3)
+    d = np.asarray(direction, dtype=np.float64) if has_ray else np.zeros(3)
+    return T.Intent(
+        header=header(t, "world"),
+        kind=str(kind),
+        value=value,
+        target=target,
+        confidence=float(confidence),
+        has_ray=bool(has_ray),
+        origin=T.Point(x=float(o[0]), y=float(o[1]), z=float(o[2])),
+        direction=_vec(d),
+        device=device,
+        device_seq=int(device_seq),
+    )
 
 
 def clock(t: float) -> Any:

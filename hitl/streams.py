@@ -87,6 +87,17 @@ STREAMS: tuple[Stream, ...] = (
         command=c.ModeCommand,
     ),
     Stream(
+        "intent",
+        "cmd",
+        "hitl_msgs/msg/Intent",
+        "event",
+        "world",
+        "m, unit vector (gaze ray)",
+        event=True,
+        doc="AR user intent: voice keyword, gesture, gazed target, headset presence",
+        command=c.IntentCommand,
+    ),
+    Stream(
         "ack",
         "cmd",
         "hitl_msgs/msg/ClockAck",

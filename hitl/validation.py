@@ -10,16 +10,21 @@ raises.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from hitl import messages as m
 from hitl.commands import (
+    INTENT_VALUES,
+    KEYWORD_RE,
+    TARGET_RE,
     BaseWrenchCommand,
     Command,
     HandCommand,
+    IntentCommand,
+    IntentKind,
     Mode,
     ModeCommand,
     PoseCommand,
@@ -254,6 +259,53 @@ def _mode(msg: Any, lim: IntakeLimits) -> ModeCommand:
     return ModeCommand(mode, msg.reason, m.time_to_stamp(msg.header.stamp))
 
 
+def check_intent(cmd: IntentCommand) -> IntentCommand:
+    """Validate an intent's fields (the bus intake and the AR bridge share this): a known kind
+    (``unknown_intent``), a value that kind allows and a well-formed target (``bad_value``), a
+    finite confidence in [0, 1] and a finite ray with a unit direction (``non_finite``,
+    ``out_of_bounds``)."""
+    try:
+        kind = IntentKind(cmd.kind)
+    except ValueError:
+        raise Rejected("unknown_intent", repr(cmd.kind)) from None
+    allowed = INTENT_VALUES[kind]
+    if (allowed is None and not KEYWORD_RE.match(cmd.value)) or (
+        allowed is not None and cmd.value not in allowed
+    ):
+        raise Rejected("bad_value", f"{kind.value} value {cmd.value!r}")
+    if cmd.target and not TARGET_RE.match(cmd.target):
+        raise Rejected("bad_value", f"target {cmd.target!r}")
+    _finite(cmd.confidence)
+    if not 0.0 <= cmd.confidence <= 1.0:
+        raise Rejected("out_of_bounds", f"confidence {cmd.confidence} outside [0, 1]")
+    if (cmd.origin is None) != (cmd.direction is None):
+        raise Rejected("bad_value", "a ray needs both origin and direction")
+    if cmd.origin is not None and cmd.direction is not None:
+        _finite(cmd.origin, cmd.direction)
+        n = float(np.linalg.norm(cmd.direction))
+        if abs(n - 1.0) > 1e-6:
+            raise Rejected("out_of_bounds", f"gaze direction |d| = {n:.6g}, expected 1")
+    return cmd if cmd.kind is kind else replace(cmd, kind=kind)
+
+
+def _intent(msg: Any, lim: IntakeLimits) -> IntentCommand:
+    _frame(msg.header.frame_id, "world")
+    ray = bool(msg.has_ray)
+    return check_intent(
+        IntentCommand(
+            kind=msg.kind,
+            value=msg.value,
+            target=msg.target,
+            confidence=float(msg.confidence),
+            origin=m.vec3(msg.origin) if ray else None,
+            direction=m.vec3(msg.direction) if ray else None,
+            device=msg.device,
+            device_seq=int(msg.device_seq),
+            stamp=m.time_to_stamp(msg.header.stamp),
+        )
+    )
+
+
 _PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
     "pose": ("geometry_msgs/msg/PoseStamped", _pose),
     "twist": ("geometry_msgs/msg/TwistStamped", _twist),
@@ -261,6 +313,7 @@ _PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
     "base_wrench": ("geometry_msgs/msg/WrenchStamped", _base_wrench),
     "hand": ("hitl_msgs/msg/HandCommand", _hand),
     "mode": ("hitl_msgs/msg/Mode", _mode),
+    "intent": ("hitl_msgs/msg/Intent", _intent),
 }
 
 
@@ -277,6 +330,7 @@ def warm_codecs() -> None:
         BaseWrenchCommand(np.zeros(2)),
         HandCommand(0.0),
         ModeCommand(Mode.IDLE),
+        IntentCommand(IntentKind.HEARTBEAT),
     )
     intake = CommandIntake()
     for cmd in samples:
@@ -305,4 +359,16 @@ def encode_command(command: Command) -> tuple[str, Any]:
         return "hand", m.hand(command.stamp, command.closure)
     if isinstance(command, ModeCommand):
         return "mode", m.mode(command.stamp, command.mode.value, command.reason)
+    if isinstance(command, IntentCommand):
+        return "intent", m.intent(
+            command.stamp,
+            str(command.kind),
+            command.value,
+            command.target,
+            command.confidence,
+            command.origin,
+            command.direction,
+            command.device,
+            command.device_seq,
+        )
     raise TypeError(f"not a command: {command!r}")
