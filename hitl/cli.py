@@ -588,6 +588,89 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------ ar
+def cmd_ar(args: argparse.Namespace) -> int:
+    """``hitl ar panel|run``: the AR device (devices/ar) on the bus; intents on cmd/intent."""
+    from devices.ar.device import ARConfig, ARDevice
+    from devices.ar.intake import IntakeConfig
+    from hitl.bus import Bus
+    from hitl.device import DeviceError
+    from hitl.relay import DeviceRelay
+
+    live = args.source == "live"
+    cfg = ARConfig(
+        source=args.source,
+        host=args.host,
+        udp_port=None if args.no_udp else args.udp_port,
+        http_port=args.http_port if live and args.ar_command == "panel" else None,
+        file=args.file,
+        speed=args.speed,
+        script=args.script,
+        seed=args.seed,
+        registration=args.registration,
+        targets_file=args.targets,
+        log=args.log,
+        intake=IntakeConfig(allow_registration=args.allow_registration),
+    )
+    device = ARDevice(cfg)
+    bus = Bus(busmod.config_from_args(args, role="operator"), robot=args.robot, node=args.node)
+    relay = DeviceRelay(bus, device)
+    signal.signal(signal.SIGTERM, lambda *_: relay.stop())
+    signal.signal(signal.SIGINT, lambda *_: relay.stop())
+    try:
+        device.connect()
+    except DeviceError as exc:
+        bus.close()
+        print(f"hitl: {exc}", file=sys.stderr)
+        return 2
+    try:
+        b = device.bridge
+        where = [f"source {args.source}"]
+        if b is not None and b.url:
+            where.append(f"panel {b.url}")
+        if b is not None and b.udp_address:
+            where.append(f"headset UDP {b.udp_address[0]}:{b.udp_address[1]}")
+        print(f"hitl ar: {', '.join(where)}; intents on hitl/{args.robot}/cmd/intent", flush=True)
+        relay.run(args.duration)
+    finally:
+        device.disconnect()
+        bus.close()
+    summary = {
+        "published": relay.published,
+        "accepted": device.intake.accepted,
+        "rejected": device.rejected.counts,
+    }
+    print(json.dumps(summary), flush=True)
+    return 0
+
+
+def _ar_parser(sub: Any) -> None:
+    ar = sub.add_parser("ar", help="AR intents and feedback: the headset bridge and its panel")
+    asub = ar.add_subparsers(dest="ar_command", required=True)
+    for name, text in (
+        ("panel", "serve the browser panel (stands in for the headset) and the UDP bridge"),
+        ("run", "the AR device from a live headset, a datagram log or a scripted user"),
+    ):
+        q = asub.add_parser(name, help=text)
+        _common(q)
+        q.add_argument("--source", choices=["live", "replay", "synthetic"], default="live")
+        q.add_argument("--host", default="127.0.0.1", help="bind address (0.0.0.0 for WiFi)")
+        q.add_argument("--udp-port", type=int, default=9871, help="headset UDP port")
+        q.add_argument("--no-udp", action="store_true", help="WebSocket panel only")
+        q.add_argument("--http-port", type=int, default=9872, help="panel HTTP/WebSocket port")
+        q.add_argument("--file", default=None, help="replay: a datagram log (.arlog.jsonl)")
+        q.add_argument("--speed", type=float, default=1.0)
+        q.add_argument("--script", default="pouring", help="synthetic: script name or steps")
+        q.add_argument("--seed", type=int, default=0)
+        q.add_argument("--registration", default=None, help="JSON file: T_W_H (PROTOCOL.md)")
+        q.add_argument("--allow-registration", action="store_true")
+        q.add_argument("--targets", default=None, help="JSON file: named targets in the world")
+        q.add_argument("--log", default=None, help="write a datagram log (live, synthetic)")
+        q.add_argument("--duration", type=float, default=None, help="s (default: forever)")
+        q.add_argument("--node", default="ar", help="node id (liveliness and source id)")
+        q.set_defaults(func=cmd_ar)
+
+
 # ---------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hitl", description=__doc__.split("\n")[0])
@@ -743,6 +826,7 @@ def build_parser() -> argparse.ArgumentParser:
         q.set_defaults(func=cmd_scenario)
 
     register(sub)  # record, replay (hitl.record)
+    _ar_parser(sub)
 
     pr = sub.add_parser("probe", help="checks of the controller")
     psub = pr.add_subparsers(dest="probe", required=True)
