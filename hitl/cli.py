@@ -617,9 +617,13 @@ def cmd_ar(args: argparse.Namespace) -> int:
     relay = DeviceRelay(bus, device)
     signal.signal(signal.SIGTERM, lambda *_: relay.stop())
     signal.signal(signal.SIGINT, lambda *_: relay.stop())
+    from hitl.record.cli import recorder_for
+    from hitl.record.recorder import RecordingError
+
     try:
+        rec = recorder_for(args, bus, {"command": f"ar {args.ar_command}", "source": args.source})
         device.connect()
-    except DeviceError as exc:
+    except (DeviceError, RecordingError) as exc:
         bus.close()
         print(f"hitl: {exc}", file=sys.stderr)
         return 2
@@ -634,6 +638,8 @@ def cmd_ar(args: argparse.Namespace) -> int:
         relay.run(args.duration)
     finally:
         device.disconnect()
+        if rec is not None:
+            rec.stop()
         bus.close()
     summary = {
         "published": relay.published,
@@ -645,6 +651,8 @@ def cmd_ar(args: argparse.Namespace) -> int:
 
 
 def _ar_parser(sub: Any) -> None:
+    from hitl.record.cli import add_record_flag
+
     ar = sub.add_parser("ar", help="AR intents and feedback: the headset bridge and its panel")
     asub = ar.add_subparsers(dest="ar_command", required=True)
     for name, text in (
@@ -668,6 +676,7 @@ def _ar_parser(sub: Any) -> None:
         q.add_argument("--log", default=None, help="write a datagram log (live, synthetic)")
         q.add_argument("--duration", type=float, default=None, help="s (default: forever)")
         q.add_argument("--node", default="ar", help="node id (liveliness and source id)")
+        add_record_flag(q)
         q.set_defaults(func=cmd_ar)
 
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 from websockets.sync.client import connect as ws_connect
 
 from devices.ar import protocol as p
@@ -26,6 +28,7 @@ from devices.ar.intake import IntakeConfig
 from hitl.bus import Bus, BusConfig
 from hitl.commands import IntentCommand, IntentKind
 from hitl.device import DeviceError, RobotFeedback
+from hitl.record.recorder import Recorder
 from hitl.relay import DeviceRelay
 from hitl.validation import CommandIntake
 
@@ -104,7 +107,9 @@ def _drain(d: ARDevice, until, timeout: float = 10.0) -> list[IntentCommand]:
     raise AssertionError(f"intents never came: {out}")
 
 
-def test_udp_intents_reach_the_bus_validated_and_feedback_comes_back(live, endpoint) -> None:
+def test_udp_intents_reach_the_bus_validated_and_feedback_comes_back(
+    live: ARDevice, endpoint: str, tmp_path: Path
+) -> None:
     robot_bus = Bus(BusConfig.robot_default(endpoint), node="robot")
     relay_bus = Bus(BusConfig.client_default(endpoint), node="ar")
     got: queue.Queue = queue.Queue()
@@ -117,6 +122,8 @@ def test_udp_intents_reach_the_bus_validated_and_feedback_comes_back(live, endpo
     th = threading.Thread(target=relay.run, daemon=True)
     th.start()
     hs = UdpHeadset(live.bridge.udp_address)
+    mcap = tmp_path / "intents.mcap"
+    rec = Recorder(robot_bus, mcap, key_expr="hitl/moca/cmd/intent").start()
     try:
         live.feedback.set_task(
             "pouring",
@@ -161,6 +168,17 @@ def test_udp_intents_reach_the_bus_validated_and_feedback_comes_back(live, endpo
         assert voice.device == "hl2-test" and voice.device_seq == 2
         assert voice.confidence == pytest.approx(0.91)
         assert intake.rejected.total == 0
+        assert rec.wait_for(len(arrived), 10.0)
+        rec.stop()
+        # the intents are in the MCAP session with their ROS 2 schema
+        with mcap.open("rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            recorded = [
+                (sch.name, ch.topic, msg.kind, msg.value, msg.target)
+                for sch, ch, _, msg in reader.iter_decoded_messages()
+            ]
+        assert [r[2:] for r in recorded if r[2] != "heartbeat"] == kinds
+        assert {r[:2] for r in recorded} == {("hitl_msgs/msg/Intent", "/hitl/moca/cmd/intent")}
     finally:
         relay.stop()
         th.join(5)
