@@ -140,10 +140,14 @@ def main() -> None:
         proc.communicate(timeout=20)
         bus.close()
     results["rejected_at_the_robot"] = dict(intake.rejected.counts)  # type: ignore[assignment]
+    results["load_average_1min"] = os.getloadavg()[0]  # type: ignore[assignment]
     if args.json:
         print(json.dumps(results, indent=2))
         return
-    print(f"intent -> bridge -> bus publish, {args.n} voice intents at {args.rate:g}/s each")
+    print(
+        f"intent -> bridge -> bus publish, {args.n} voice intents at {args.rate:g}/s each "
+        f"(load average {results['load_average_1min']:.1f} on {os.cpu_count()} cores)"
+    )
     for k in ("udp", "websocket"):
         r = results[k]
         print(

@@ -203,7 +203,7 @@ class FeedbackOutbox:
             if not math.isfinite(value):
                 self.rejected_values += 1
                 return
-            self._scale = p.Scale("scale", float(value), unit[:8], target)
+            self._scale = p.Scale("scale_reading", float(value), unit[:8], target)
             self._scale_w = position_w
 
     def set_text(

@@ -16,7 +16,7 @@ from devices.ar.device import ARConfig, ARDevice
 from devices.ar.frames import Target
 from devices.ar.synthetic import parse_script
 from hitl.commands import IntentCommand, IntentKind
-from hitl.device import RobotFeedback
+from hitl.device import RobotFeedback, make_device
 from robot_side.tasks import POURING
 from robot_side.tasks.fsm import Phase, TaskMachine
 
@@ -163,6 +163,8 @@ def test_replay_skips_and_counts_bad_log_lines_and_refuses_a_bad_header(tmp_path
 
 
 def test_config_and_script_errors_are_clear() -> None:
+    dev = make_device("ar", ARConfig(source="synthetic", script="say start"))
+    assert isinstance(dev, ARDevice) and dev.output_types == (IntentCommand,)
     with pytest.raises(ValueError, match="needs a datagram log"):
         ARConfig(source="replay")
     with pytest.raises(ValueError, match="AR script step"):
