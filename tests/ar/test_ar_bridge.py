@@ -80,18 +80,25 @@ def _acked(seq: int):
     return lambda m: m.type == "ack" and m.body.ack == seq
 
 
-@pytest.fixture()
-def live() -> Iterator[ARDevice]:
+def _live(**intake: float) -> ARDevice:
     d = ARDevice(
         ARConfig(
             source="live",
             udp_port=0,
             http_port=0,
             targets=TARGETS,
-            intake=IntakeConfig(silent_after=0.5),
+            intake=IntakeConfig(**intake),  # type: ignore[arg-type]
         )
     )
     d.connect()
+    return d
+
+
+@pytest.fixture()
+def live() -> Iterator[ARDevice]:
+    """A live bridge whose timing limits a busy machine cannot reach by accident (stale after
+    2 s, silent after 10 s); the rules themselves are tested on a simulated clock."""
+    d = _live(stale_after=2.0, silent_after=10.0)
     yield d
     d.disconnect()
 
@@ -197,7 +204,7 @@ def test_bad_udp_datagrams_are_rejected_counted_and_the_bridge_goes_on(live) -> 
         hs.raw(b"\x00\x01garbage")  # unparsable
         hs.raw(json.dumps({"v": 9, "type": "voice", "seq": 50, "t": 1, "session": "x"}).encode())
         hs.raw(json.dumps({"v": 1, "type": "fly", "seq": 51, "t": 1, "session": "x"}).encode())
-        stale = hs.send(p.Voice("stop", 0.9), t=hs.now() - 2.0)  # sent 2 s ago
+        stale = hs.send(p.Voice("stop", 0.9), t=hs.now() - 5.0)  # sent 5 s ago
         hs.sender.seq = 1  # a repeat of an old sequence number
         old = hs.send(p.Voice("stop", 0.9))
         hs.sender.seq = 100
@@ -226,7 +233,8 @@ def test_bad_udp_datagrams_are_rejected_counted_and_the_bridge_goes_on(live) -> 
         hs.close()
 
 
-def test_a_silent_headset_is_reported_lost_and_present_when_it_speaks_again(live) -> None:
+def test_a_silent_headset_is_reported_lost_and_present_when_it_speaks_again() -> None:
+    live = _live(silent_after=0.5)
     hs = UdpHeadset(live.bridge.udp_address)
     try:
         hs.send(p.Heartbeat())
@@ -241,6 +249,7 @@ def test_a_silent_headset_is_reported_lost_and_present_when_it_speaks_again(live
         assert [c.value for c in back if c.kind == IntentKind.PRESENCE] == ["present"]
     finally:
         hs.close()
+        live.disconnect()
 
 
 def test_the_websocket_speaks_the_same_messages_and_serves_the_panel(live) -> None:

@@ -26,13 +26,14 @@ from devices.ar import protocol as p
 from devices.ar.device import ARConfig, ARDevice
 from devices.ar.feedback import ForceDisplay
 from devices.ar.frames import Y_UP_TO_Z_UP, Registration, Target
+from devices.ar.intake import IntakeConfig
 from hitl import messages as m
 from hitl.bus import Bus, BusConfig
 from hitl.commands import IntentCommand, IntentKind
 from hitl.relay import DeviceRelay
 from hitl.validation import CommandIntake
 from robot_side.tasks import POURING
-from robot_side.tasks.fsm import Phase, TaskMachine
+from robot_side.tasks.fsm import Phase, TaskConfig, TaskMachine
 
 CHROMIUM = Path("/usr/bin/chromium")
 pytestmark = pytest.mark.skipif(
@@ -68,7 +69,9 @@ class RobotStandIn:
     def __init__(self, bus: Bus, device: ARDevice) -> None:
         self.bus = bus
         self.device = device
-        self.machine = TaskMachine(POURING)
+        # timing limits a busy machine cannot reach by accident (the rules themselves are
+        # tested on a simulated clock in tests/tasks)
+        self.machine = TaskMachine(POURING, TaskConfig(headset_timeout=10.0, max_intent_age=10.0))
         self.intake = CommandIntake()
         self.received: list[IntentCommand] = []
         self.wrench = np.zeros(6)
@@ -136,7 +139,14 @@ def rig(tmp_path: Path, endpoint: str) -> Iterator[tuple[ARDevice, RobotStandIn,
     reg = tmp_path / "registration.json"
     reg.write_text(json.dumps(REGISTRATION.to_json()))
     device = ARDevice(
-        ARConfig(source="live", udp_port=0, http_port=0, targets=TARGETS, registration=str(reg))
+        ARConfig(
+            source="live",
+            udp_port=0,
+            http_port=0,
+            targets=TARGETS,
+            registration=str(reg),
+            intake=IntakeConfig(stale_after=5.0, silent_after=10.0),
+        )
     )
     robot_bus = Bus(BusConfig.robot_default(endpoint), node="robot")
     ar_bus = Bus(BusConfig.client_default(endpoint), node="ar")
