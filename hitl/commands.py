@@ -145,6 +145,43 @@ class IntentCommand:
     stamp: float = 0.0
 
 
+GESTURE_POSES: tuple[str, ...] = (
+    "rest",
+    "fist",
+    "wave_in",
+    "wave_out",
+    "fingers_spread",
+    "double_tap",
+)
+"""The Myo's pose names (``myohw_pose_t``: rest 0, fist 1, wave_in 2, wave_out 3,
+fingers_spread 4, double_tap 5)."""
+
+
+@dataclass(frozen=True, slots=True)
+class GestureCommand:
+    """A recognised hand gesture (an event: never dropped; one gesture yields one event).
+
+    pose: one of :data:`GESTURE_POSES`. confidence: 0..1 (the classifier's posterior of the
+    debounced window vote; 1.0 for the Myo's onboard classifier, which reports none).
+    """
+
+    pose: str
+    confidence: float = 1.0
+    stamp: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class HandleCommand:
+    """The force/torque handle's clamp state (an event: never dropped).
+
+    clamped: True when the push switch reports the wearable part clamped (the conjoined mode
+    may start), False at release (the handle's pose/twist commands stop at once).
+    """
+
+    clamped: bool
+    stamp: float = 0.0
+
+
 Command = (
     PoseCommand
     | TwistCommand
@@ -153,6 +190,8 @@ Command = (
     | ModeCommand
     | HandCommand
     | IntentCommand
+    | GestureCommand
+    | HandleCommand
 )
 
 

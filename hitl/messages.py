@@ -94,6 +94,8 @@ class _T:
             "RobotStatus": "hitl_msgs/msg/RobotStatus",
             "CenterOfPressure": "hitl_msgs/msg/CenterOfPressure",
             "Intent": "hitl_msgs/msg/Intent",
+            "Gesture": "hitl_msgs/msg/Gesture",
+            "HandleClamp": "hitl_msgs/msg/HandleClamp",
         }
         cls = typestore().types[table[name]]
         setattr(self, name, cls)
@@ -192,6 +194,14 @@ def intent(
         device=device,
         device_seq=int(device_seq),
     )
+
+
+def gesture(t: float, pose: str, confidence: float) -> Any:
+    return T.Gesture(header=header(t, ""), pose=str(pose), confidence=float(confidence))
+
+
+def handle_clamp(t: float, clamped: bool) -> Any:
+    return T.HandleClamp(header=header(t, ""), clamped=bool(clamped))
 
 
 def clock(t: float) -> Any:

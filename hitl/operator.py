@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from hitl import messages as m
+from hitl import streams
 from hitl.bus import Bus
 from hitl.clock import RateLoop, WallClock
 from hitl.commands import Command
@@ -94,7 +95,8 @@ class OperatorNode:
         pub = self._pubs.get(stream)
         if pub is None:
             # events never drop; in lockstep nothing does (the robot waits for the ack anyway)
-            pub = self.bus.publisher("cmd", stream, block=stream == "mode" or self.cfg.lockstep)
+            event = streams.stream("cmd", stream).event
+            pub = self.bus.publisher("cmd", stream, block=event or self.cfg.lockstep)
             self._pubs[stream] = pub
         pub.put(msg)
         self.published[stream] = self.published.get(stream, 0) + 1

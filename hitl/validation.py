@@ -17,12 +17,15 @@ import numpy as np
 
 from hitl import messages as m
 from hitl.commands import (
+    GESTURE_POSES,
     INTENT_VALUES,
     KEYWORD_RE,
     TARGET_RE,
     BaseWrenchCommand,
     Command,
+    GestureCommand,
     HandCommand,
+    HandleCommand,
     IntentCommand,
     IntentKind,
     Mode,
@@ -306,6 +309,20 @@ def _intent(msg: Any, lim: IntakeLimits) -> IntentCommand:
     )
 
 
+def _gesture(msg: Any, lim: IntakeLimits) -> GestureCommand:
+    if msg.pose not in GESTURE_POSES:
+        raise Rejected("unknown_gesture", repr(msg.pose))
+    c = float(msg.confidence)
+    _finite(c)
+    if not 0.0 <= c <= 1.0:
+        raise Rejected("out_of_bounds", f"gesture confidence {c} outside [0, 1]")
+    return GestureCommand(str(msg.pose), c, m.time_to_stamp(msg.header.stamp))
+
+
+def _handle(msg: Any, lim: IntakeLimits) -> HandleCommand:
+    return HandleCommand(bool(msg.clamped), m.time_to_stamp(msg.header.stamp))
+
+
 _PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
     "pose": ("geometry_msgs/msg/PoseStamped", _pose),
     "twist": ("geometry_msgs/msg/TwistStamped", _twist),
@@ -314,6 +331,8 @@ _PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
     "hand": ("hitl_msgs/msg/HandCommand", _hand),
     "mode": ("hitl_msgs/msg/Mode", _mode),
     "intent": ("hitl_msgs/msg/Intent", _intent),
+    "gesture": ("hitl_msgs/msg/Gesture", _gesture),
+    "handle": ("hitl_msgs/msg/HandleClamp", _handle),
 }
 
 
@@ -331,6 +350,8 @@ def warm_codecs() -> None:
         HandCommand(0.0),
         ModeCommand(Mode.IDLE),
         IntentCommand(IntentKind.HEARTBEAT),
+        GestureCommand("rest"),
+        HandleCommand(False),
     )
     intake = CommandIntake()
     for cmd in samples:
@@ -371,4 +392,8 @@ def encode_command(command: Command) -> tuple[str, Any]:
             command.device,
             command.device_seq,
         )
+    if isinstance(command, GestureCommand):
+        return "gesture", m.gesture(command.stamp, command.pose, command.confidence)
+    if isinstance(command, HandleCommand):
+        return "handle", m.handle_clamp(command.stamp, command.clamped)
     raise TypeError(f"not a command: {command!r}")
