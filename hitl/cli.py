@@ -575,6 +575,29 @@ def cmd_calibrate_tele_impedance(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate_myo(args: argparse.Namespace) -> int:
+    """Train the Myo gesture classifier (devices/myo/offline.py); prints the CV score."""
+    from devices.myo.offline import calibrate_myo
+
+    out = calibrate_myo(args.files, args.out, args.labels, args.folds)
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def cmd_myo(args: argparse.Namespace) -> int:
+    """Classify raw Myo EMG into gesture events (devices/myo/offline.py)."""
+    from devices.myo.offline import classify_myo
+
+    out = classify_myo(args.file, args.model, args.out, args.labels, windows=args.windows)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        n = out.get("events", out.get("rows"))
+        acc = f", window accuracy {out['accuracy']:.3f}" if "accuracy" in out else ""
+        print(f"hitl myo: {out['windows']} windows, {n} rows -> {out['out']}{acc}")
+    return 0
+
+
 def cmd_scenario(args: argparse.Namespace) -> int:
     """Issue 4's manipulation scenarios in MuJoCo (door opening, drilling), JSON summary."""
     from robot_side import scenarios
@@ -821,6 +844,21 @@ def build_parser() -> argparse.ArgumentParser:
     ct.add_argument("--measurements", required=True, help="JSON: [{q, a_cc, K}, ...]")
     ct.add_argument("--out", default="tele_impedance.json")
     ct.set_defaults(func=cmd_calibrate_tele_impedance)
+    cm = csub.add_parser("myo", help="train the Myo gesture classifier on raw EMG CSVs")
+    cm.add_argument("files", nargs="+", metavar="TRAIN.csv", help="e1,...,e8,label at 200 Hz")
+    cm.add_argument("--out", required=True, metavar="MODEL", help="model file (.json or .npz)")
+    cm.add_argument("--labels", default=None, help="numeric labels: 0=rest,1=wave_in,...")
+    cm.add_argument("--folds", type=int, default=5, help="CV folds (0: no cross-validation)")
+    cm.set_defaults(func=cmd_calibrate_myo)
+
+    my = sub.add_parser("myo", help="classify raw Myo EMG into gesture events")
+    my.add_argument("file", metavar="FILE.csv")
+    my.add_argument("--model", required=True, help="model from `hitl calibrate myo`")
+    my.add_argument("--out", default="poses.csv", help="CSV time,pose,confidence")
+    my.add_argument("--labels", default=None, help="numeric labels: 0=rest,1=wave_in,...")
+    my.add_argument("--windows", action="store_true", help="every window, not the events")
+    my.add_argument("--json", action="store_true", help="summary (and scores) as JSON")
+    my.set_defaults(func=cmd_myo)
 
     sc = sub.add_parser("scenario", help="manipulation scenarios: door opening, drilling")
     ssub = sc.add_subparsers(dest="scenario", required=True)
