@@ -598,6 +598,24 @@ def cmd_myo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_ft_decode(args: argparse.Namespace) -> int:
+    """Decode a CAN log of a force/torque sensor to wrench rows (hitl/ftcan/logs.py)."""
+    from hitl.ftcan import Jr3Config
+    from hitl.ftcan.logs import decode_log
+
+    jr3 = Jr3Config(
+        node=args.node,
+        **(
+            {}
+            if args.full_scales is None
+            else {"force_fs": tuple(args.full_scales[:3]), "moment_fs": tuple(args.full_scales[3:])}
+        ),
+    )
+    out = decode_log(args.log, args.protocol, args.out, args.calibration, args.tare, jr3=jr3)
+    print(json.dumps(out, indent=2))
+    return 0
+
+
 def cmd_scenario(args: argparse.Namespace) -> int:
     """Issue 4's manipulation scenarios in MuJoCo (door opening, drilling), JSON summary."""
     from robot_side import scenarios
@@ -859,6 +877,25 @@ def build_parser() -> argparse.ArgumentParser:
     my.add_argument("--windows", action="store_true", help="every window, not the events")
     my.add_argument("--json", action="store_true", help="summary (and scores) as JSON")
     my.set_defaults(func=cmd_myo)
+
+    ft = sub.add_parser("ft", help="force/torque sensor tools (CAN)")
+    fsub = ft.add_subparsers(dest="ft_command", required=True)
+    fd = fsub.add_parser("decode", help="a CAN log (.log/.asc/.blf) -> time,fx,fy,fz,tx,ty,tz")
+    fd.add_argument("log", metavar="LOG")
+    fd.add_argument("--protocol", choices=["jr3", "ati"], required=True)
+    fd.add_argument("--calibration", default=None, help="ATI calibration XML (ati)")
+    fd.add_argument("--tare", action="store_true", help="subtract the first 0.1 s mean")
+    fd.add_argument("--out", default="wrench.csv")
+    fd.add_argument("--node", type=int, default=1, help="JR3 CAN node id (default 1)")
+    fd.add_argument(
+        "--full-scales",
+        type=float,
+        nargs=6,
+        default=None,
+        metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+        help="JR3 full scales, N and N m (default 200 N, 20 N m)",
+    )
+    fd.set_defaults(func=cmd_ft_decode)
 
     sc = sub.add_parser("scenario", help="manipulation scenarios: door opening, drilling")
     ssub = sc.add_subparsers(dest="scenario", required=True)
