@@ -58,7 +58,7 @@ class AtiCalibration:
     def gauges(self, wrench: F) -> F:
         """Inverse: the gauge counts (not rounded) that give ``wrench``."""
         w = np.asarray(wrench, dtype=np.float64)
-        return np.linalg.solve(self.matrix, (w * self.divisor).T).T
+        return np.asarray(np.linalg.solve(self.matrix, (w * self.divisor).T).T, dtype=np.float64)
 
     def to_xml(self) -> str:
         rows = "\n".join(
