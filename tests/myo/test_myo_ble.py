@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from devices.myo.device import MyoDevice
 from devices.myo.protocol import (
@@ -170,3 +172,18 @@ def test_project_classifier_on_raw_emg_over_a_fake_peripheral() -> None:
         assert 0.7 <= o.confidence <= 1.0
     assert dev.rejected.counts == {"emg_malformed": 1}
     assert np.isfinite([o.stamp for o in out]).all()
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.binary(min_size=0, max_size=24), max_size=30))
+def test_fuzzed_indications_never_crash(payloads: list[bytes]) -> None:
+    src = LiveMyoGestures(
+        "AA:BB", lambda: 1.0, mode="onboard", unlock="none", client_factory=FakeMyo
+    )
+    for p in payloads:
+        src.handle_classifier(None, bytearray(p))  # the BLE callback never raises
+    out = src.events_until(2.0)
+    assert all(
+        o.pose in ("fist", "wave_in", "wave_out", "fingers_spread", "double_tap") for o in out
+    )
+    assert src.indications + src.rejected.counts.get("malformed", 0) == len(payloads)
