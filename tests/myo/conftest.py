@@ -7,8 +7,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-DATA = Path(__file__).parents[1] / "data" / "emg" / "myo_readings" / "12345-1"
-LABELS = "0=rest,1=wave_in,2=wave_out,7=fist"
+from _myo_data import DATA, LABELS  # noqa: E402
 
 
 @pytest.fixture(scope="session")

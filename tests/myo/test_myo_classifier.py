@@ -9,7 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import DATA, LABELS
+from _myo_data import DATA, LABELS
 
 from devices.myo.classifier import (
     GestureModel,

@@ -10,7 +10,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import DATA, LABELS
+from _myo_data import DATA, LABELS
 
 from devices.myo.actions import (
     ActionState,
