@@ -140,8 +140,8 @@ class FtHandleDevice(Device):
                     self._reject("no_feedback")
                 continue
             ee_pos, r_w_ee = self._ee
-            if self._pending_clamp is not None:
-                self.model.clamp(s.t, ee_pos, r_w_ee)
+            if self._pending_clamp is not None:  # tare from the samples before the switch closed
+                self.model.clamp(min(self._pending_clamp, s.t), ee_pos, r_w_ee)
                 self._pending_clamp = None
             o = self.model.update(s.t, s.wrench, ee_pos, r_w_ee)
             if o is not None:
