@@ -17,7 +17,7 @@ from hitl.commands import Mode
 from robot_side.core import RobotConfig, RobotCore, rot_to_quat
 
 DATA = Path(__file__).parent / "data" / "mocap"
-K_S, D_ADM = 300.0, 104.0
+K_S, M_ADM, D_ADM = 300.0, 32.5, 104.0  # thesis §4.2.1: K_S, M_adm and D_adm along x
 
 
 def _drive(device, core: RobotCore, seconds: float, on_tick=None) -> None:
@@ -37,8 +37,9 @@ def _drive(device, core: RobotCore, seconds: float, on_tick=None) -> None:
 
 @pytest.fixture(scope="module")
 def lean_run():
-    """Stand 2 s, then lean forward 0.10 m (1.5 s ramp) and hold 6.5 s."""
-    dev = MocapSynthetic([Phase(2.0, 0.5, name="stand"), Phase(8.0, 1.5, lean=0.10, name="fwd")])
+    """Stand 2 s, then lean forward 0.12 rad (1.5 s ramp) and hold 6.5 s: the CoP leaves the
+    dead-zone (50 % of the support polygon's area) by about 1.5 cm."""
+    dev = MocapSynthetic([Phase(2.0, 0.5, name="stand"), Phase(8.0, 1.5, lean=0.12, name="fwd")])
     core = RobotCore(RobotConfig(scene="empty"))
     core.request_mode(Mode.LOCOMOTION)
     log = []
@@ -53,6 +54,7 @@ def lean_run():
                     dev.last_result.delta_base.copy(),
                     s.base_pose.copy(),
                     s.ee_pos.copy(),
+                    dev.last_result.tau_base.copy(),
                 )
             )
 
@@ -68,13 +70,24 @@ def test_still_operator_moves_the_base_not_at_all(lean_run):
 
 
 def test_forward_lean_gives_steady_base_velocity_300_d_over_104(lean_run):
+    """Eq. 2.17 in locomotion: M_adm v̇ + D_adm v = τ_v^vir, with τ_v^vir = K_S ΔC_P + K_D ΔĊ_P
+    (Eq. 4.3) the device's output alone (the arm is decoupled). In the hold the base velocity
+    is 300·d/104 m/s on average (d = ΔC_P along x), and at every 10 ms sample it follows the
+    device's τ through the admittance's first-order lag M/D = 0.31 s within 5 %: the
+    operator's sway moves d by a few mm around its ~1.5 cm."""
     log, _ = lean_run
-    steady = [r for r in log if r[0] > 8.0]
-    d = np.array([r[2] for r in steady])
-    v = np.array([r[1] for r in steady])
+    t = np.array([r[0] for r in log])
+    tau = np.array([r[5][0] for r in log])
+    lag = np.exp(-D_ADM * 0.01 / M_ADM)  # exact ZOH of the lag over one 10 ms poll period
+    model = np.zeros(len(log))
+    for k in range(1, len(log)):
+        model[k] = lag * model[k - 1] + (1.0 - lag) * tau[k - 1] / D_ADM
+    steady = t > 8.0
+    d = np.array([r[2] for r in log])[steady]
+    v = np.array([r[1] for r in log])[steady]
     assert np.all(d[:, 0] > 0.005)  # the lean is beyond the dead-zone
-    expected = K_S * d[:, 0] / D_ADM
-    np.testing.assert_allclose(v[:, 0], expected, rtol=0.05)
+    assert v[:, 0].mean() == pytest.approx(K_S * d[:, 0].mean() / D_ADM, rel=0.05)
+    np.testing.assert_allclose(v[:, 0], model[steady], rtol=0.05)
     assert np.all(np.abs(v[:, 1]) < 0.05 * np.abs(v[:, 0]) + 1e-4)
 
 
@@ -82,7 +95,7 @@ def test_arm_is_held_in_the_base_frame_while_the_base_moves(lean_run):
     log, _ = lean_run
     rel = np.array([r[4][:2] - r[3][:2] for r in log])
     travel = log[-1][3][0] - log[0][3][0]
-    assert travel > 0.2  # the base did move (precondition of the check below)
+    assert travel > 0.15  # the base did move, 0.19 m (precondition of the check below)
     assert np.max(np.linalg.norm(rel - rel[0], axis=1)) < 0.02
 
 

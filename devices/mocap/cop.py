@@ -10,8 +10,11 @@
    p = c_xy − (c_z / g) c̈_xy, with c̈ from a causal filtered second derivative
    (:class:`~devices.mocap.filters.CausalSecondDerivative`, 2nd-order Butterworth at
    ``accel_cutoff_hz``).
-3. Support polygon of the feet in contact and dead-zone (linear scale ``dead_zone_scale`` = 0.5
-   about its centroid), ΔC_P (:mod:`devices.mocap.support`).
+3. Support polygon of the feet in contact and dead-zone: the polygon shrunk about its area
+   centroid to ``dead_zone_area`` = 50 % of its area (thesis §4.2.1: "a specific percentage of
+   the support polygon (by default the 50%)"), i.e. a linear scale of √0.5 ≈ 0.707; or, with
+   ``dead_zone_linear_scale``, by a given linear factor (area × factor²). ΔC_P
+   (:mod:`devices.mocap.support`).
 4. τ_v^vir = K_S ΔC_P + K_D dΔC_P/dt (Eq. 4.3), K_S = k_s I₂ (300 N/m), K_D = 2ζ√k_s I₂
    (ζ = 1: 34.64 N s/m), dΔC_P/dt from a causal first-order filtered derivative with cutoff
    ``derivative_cutoff_hz`` (5 Hz: above the 0.1–2 Hz of voluntary leaning, below the mocap
@@ -46,6 +49,8 @@ from devices.mocap.trial import FloatArray
 G = 9.81
 K_S_THESIS = 300.0
 """Virtual stiffness K_S of Eq. 4.3, N/m (thesis §4.2.1)."""
+DEAD_ZONE_AREA = 0.5
+"""The dead-zone's default share of the support polygon's area (thesis §4.2.1: 50 %)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,7 +58,10 @@ class CopConfig:
     """Parameters of :class:`CopPipeline` (validated on construction).
 
     k_s: N/m, virtual stiffness (> 0). zeta: damping ratio of K_D = 2ζ√k_s (≥ 0).
-    dead_zone_scale: linear scale of the support polygon, (0, 1]. derivative_cutoff_hz: Hz (> 0).
+    dead_zone_area: the dead-zone's area as a fraction of the support polygon's, (0, 1] (default
+    0.5, the thesis' 50 %). dead_zone_linear_scale: a linear scale of the polygon, (0, 1], used
+    instead of ``dead_zone_area`` when given (area fraction = scale²); giving both with
+    different meanings is refused. derivative_cutoff_hz: Hz (> 0).
     dynamic: add −(c_z/g) c̈_xy. rate: Hz, nominal frame rate (for the c̈ filter).
     accel_cutoff_hz: Hz. foot_half_width, toe_extension, heel_extension: m (footprint).
     contact_height, contact_speed: m, m/s (contact criterion). sex/stature/hat_axis: CoM model.
@@ -61,7 +69,8 @@ class CopConfig:
 
     k_s: float = K_S_THESIS
     zeta: float = 1.0
-    dead_zone_scale: float = 0.5
+    dead_zone_area: float = DEAD_ZONE_AREA
+    dead_zone_linear_scale: float | None = None
     derivative_cutoff_hz: float = 5.0
     dynamic: bool = False
     rate: float = 80.0
@@ -80,10 +89,29 @@ class CopConfig:
             raise ValueError("k_s must be > 0 N/m")
         if self.zeta < 0:
             raise ValueError("zeta must be >= 0")
-        if not 0 < self.dead_zone_scale <= 1:
-            raise ValueError("dead_zone_scale must be in (0, 1]")
+        if not 0 < self.dead_zone_area <= 1:
+            raise ValueError(f"dead_zone_area must be in (0, 1], got {self.dead_zone_area}")
+        lin = self.dead_zone_linear_scale
+        if lin is not None:
+            if not 0 < lin <= 1:
+                raise ValueError(f"dead_zone_linear_scale must be in (0, 1], got {lin}")
+            if self.dead_zone_area != DEAD_ZONE_AREA and not math.isclose(
+                lin * lin, self.dead_zone_area
+            ):
+                raise ValueError(
+                    "give dead_zone_area (a fraction of the polygon's area) or "
+                    "dead_zone_linear_scale (a linear scale), not both"
+                )
         if not self.derivative_cutoff_hz > 0 or not self.rate > 0:
             raise ValueError("cutoffs and rate must be > 0 Hz")
+
+    @property
+    def dead_zone_factor(self) -> float:
+        """The linear factor the support polygon is scaled by about its centroid: the linear
+        scale when given, else √dead_zone_area (area scales with the square)."""
+        if self.dead_zone_linear_scale is not None:
+            return self.dead_zone_linear_scale
+        return math.sqrt(self.dead_zone_area)
 
     @property
     def k_d(self) -> float:
@@ -208,7 +236,7 @@ class CopPipeline:
             ]
             self._polygon = convex_hull(np.vstack(feet))
             self._area, centroid = polygon_area_centroid(self._polygon)
-            self._dead = scale_polygon(self._polygon, cfg.dead_zone_scale, centroid)
+            self._dead = scale_polygon(self._polygon, cfg.dead_zone_factor, centroid)
             self._feet_key = key
         both = contact[0] and contact[1]
         if self._heading is None or both:

@@ -13,8 +13,10 @@ dominates for 8 points) and gives the same polygon (tested against it).
   (a causal running minimum: marker heights above the floor differ per marker) and that point's
   horizontal speed is below ``speed_threshold`` (0.5 m/s).
 - **Support polygon**: convex hull of the footprints of the feet in contact.
-- **Dead-zone**: the support polygon scaled linearly by ``dead_zone_scale`` (0.5) about its
-  centroid (area centroid).
+- **Dead-zone**: the support polygon scaled about its area centroid so that its area is a given
+  fraction of the polygon's (thesis §4.2.1: 50 % by default), i.e. linearly by √fraction
+  (:func:`scale_polygon` with :attr:`~devices.mocap.cop.CopConfig.dead_zone_factor`, which
+  also takes a plain linear scale).
 - **ΔC_P**: 0 when the CoP is inside the dead-zone; otherwise p − q, q the closest point of the
   dead-zone's boundary to p. (p − Π(p), Π the projection on a convex set, is 1-Lipschitz in p:
   ΔC_P is continuous as the CoP crosses the edge.)

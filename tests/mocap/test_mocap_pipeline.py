@@ -66,6 +66,24 @@ def test_still_operator_gives_zero_delta_and_zero_torque():
     assert r.contact == (True, True) and r.area > 0
 
 
+@pytest.mark.parametrize(
+    ("cfg", "share"),
+    [
+        (CopConfig(toe_extension=0.0), 0.5),
+        (CopConfig(toe_extension=0.0, dead_zone_area=0.8), 0.8),
+        (CopConfig(toe_extension=0.0, dead_zone_linear_scale=0.5), 0.25),
+    ],
+)
+def test_the_pipelines_dead_zone_is_the_configured_share_of_the_polygon_area(cfg, share):
+    from devices.mocap.support import polygon_area_centroid
+
+    r = CopPipeline(cfg).update(0.0, standing_body())
+    area_dead, c_dead = polygon_area_centroid(r.dead_zone)
+    assert r.area > 0.05  # two feet: 0.25 m x 0.29 m
+    assert area_dead / r.area == pytest.approx(share, rel=1e-12)
+    np.testing.assert_allclose(c_dead, polygon_area_centroid(r.polygon)[1], atol=1e-12)
+
+
 def test_forward_lean_beyond_dead_zone_gives_300_d_in_steady_state():
     pipe = CopPipeline(CopConfig(toe_extension=0.0))
     body = standing_body()

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
+from devices.mocap.cop import CopConfig
 from devices.mocap.support import (
     closest_point_on_boundary,
     convex_hull,
@@ -41,7 +45,7 @@ def _two_feet():
     return convex_hull(np.vstack([left, right]))
 
 
-def test_dead_zone_is_polygon_scaled_linearly_by_half():
+def test_linear_scale_scales_the_area_by_its_square_about_the_centroid():
     poly = _two_feet()
     area, c = polygon_area_centroid(poly)
     np.testing.assert_allclose(area, 0.25 * 0.29)
@@ -49,6 +53,34 @@ def test_dead_zone_is_polygon_scaled_linearly_by_half():
     area_dead, c_dead = polygon_area_centroid(dead)
     np.testing.assert_allclose(area_dead, 0.25 * area)  # linear scale 0.5 -> area x 0.25
     np.testing.assert_allclose(c_dead, c)
+
+
+@pytest.mark.parametrize("fraction", [0.5, 0.3, 1.0])
+def test_dead_zone_is_the_thesis_percentage_of_the_support_polygon_area(fraction):
+    """Thesis §4.2.1: the dead-zone "corresponds to a specific percentage of the support
+    polygon (by default the 50%)": its area over the polygon's is that fraction, about the
+    same centroid; the default config is 50 % (a linear scale of √0.5)."""
+    assert CopConfig().dead_zone_area == 0.5
+    assert CopConfig().dead_zone_factor == pytest.approx(math.sqrt(0.5))
+    poly = _two_feet()
+    area, c = polygon_area_centroid(poly)
+    dead = scale_polygon(poly, CopConfig(dead_zone_area=fraction).dead_zone_factor)
+    area_dead, c_dead = polygon_area_centroid(dead)
+    assert area_dead / area == pytest.approx(fraction, rel=1e-12)
+    np.testing.assert_allclose(c_dead, c, atol=1e-15)
+
+
+def test_the_linear_scale_keeps_its_own_name_and_conflicts_are_refused():
+    cfg = CopConfig(dead_zone_linear_scale=0.5)
+    assert cfg.dead_zone_factor == 0.5  # 25 % of the area, the pre-thesis-fix default
+    assert CopConfig(dead_zone_area=0.25, dead_zone_linear_scale=0.5).dead_zone_factor == 0.5
+    with pytest.raises(ValueError, match="not both"):
+        CopConfig(dead_zone_area=0.3, dead_zone_linear_scale=0.5)
+    for bad in (0.0, -0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="dead_zone_area"):
+            CopConfig(dead_zone_area=bad)
+        with pytest.raises(ValueError, match="dead_zone_linear_scale"):
+            CopConfig(dead_zone_linear_scale=bad)
 
 
 def test_delta_zero_inside_and_vector_to_closest_edge_outside():
