@@ -171,7 +171,7 @@ def _mocap_device(source: str, file: str | None, fmt: str | None, args: argparse
             raise SystemExit("hitl operator: --source replay needs --file (C3D, BVH or MVNX)")
         if not Path(file).is_file():
             raise FileNotFoundError(f"mocap file not found: {file}")
-        return MocapReplay(file, fmt, speed=args.speed)  # type: ignore[arg-type]  # argparse choices
+        return MocapReplay(file, fmt, speed=args.speed, markers=args.markers)  # type: ignore[arg-type]
     if source == "synthetic":
         return MocapSynthetic(args.script or "lean", seed=args.seed)
     return MocapLive(args.port, host=args.host)
@@ -201,6 +201,8 @@ def _emg_device(source: str, file: str | None, args: argparse.Namespace) -> Any:
 
 def make_devices(args: argparse.Namespace) -> list[Any]:
     """The operator's devices from the CLI flags."""
+    if args.source is None:  # a file given without --source is a replay of it
+        args.source = "replay" if args.file else "synthetic"
     if args.device == "scripted":
         from devices.scripted import ScriptedOperator
 
@@ -488,7 +490,7 @@ def cmd_cop(args: argparse.Namespace) -> int:
 
     if not Path(args.file).is_file():
         raise FileNotFoundError(f"mocap file not found: {args.file}")
-    result = run_cop(args.file, args.format, args.out)
+    result = run_cop(args.file, args.format, args.out, markers=args.markers)
     if args.json:
         print(json.dumps(result, default=lambda o: np.asarray(o).tolist()))
     return 0
@@ -777,9 +779,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="scripted: the spine's demo operator; mocap: CoP locomotion + mode "
         "switch; emg: tele-impedance stiffness; teleop: mocap + EMG + motion planner",
     )
-    o.add_argument("--source", default="synthetic", choices=["live", "replay", "synthetic"])
-    o.add_argument("--file", default=None, help="replay file (mocap: C3D/BVH/MVNX; emg: C3D/CSV)")
-    o.add_argument("--format", default=None, choices=["c3d", "bvh", "mvnx"])
+    o.add_argument(
+        "--source",
+        default=None,
+        choices=["live", "replay", "synthetic"],
+        help="default: replay with --file, else synthetic",
+    )
+    o.add_argument(
+        "--file", default=None, help="replay file (mocap: C3D/TRC/BVH/MVNX; emg: C3D/CSV)"
+    )
+    o.add_argument("--format", default=None, choices=["c3d", "trc", "bvh", "mvnx"])
+    o.add_argument(
+        "--markers",
+        default=None,
+        metavar="MAP.toml",
+        help="mocap C3D/TRC: marker labels of each landmark (default: detect Plug-in Gait, "
+        "Helen Hayes or ISB names)",
+    )
     o.add_argument("--speed", type=float, default=1.0, help="replay speed factor")
     o.add_argument("--script", default=None, help="synthetic mocap script: lean | arms")
     o.add_argument("--seed", type=int, default=0)
@@ -826,7 +842,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("cop", help="CoP, CoM and virtual torques of a mocap file, per frame")
     c.add_argument("file")
-    c.add_argument("--format", choices=["c3d", "bvh", "mvnx"], default=None)
+    c.add_argument("--format", choices=["c3d", "trc", "bvh", "mvnx"], default=None)
+    c.add_argument(
+        "--markers",
+        default=None,
+        metavar="MAP.toml",
+        help="C3D/TRC: marker labels of each landmark (default: detect Plug-in Gait, Helen "
+        "Hayes or ISB names)",
+    )
     c.add_argument("--out", default="cop.csv")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_cop)

@@ -23,12 +23,13 @@ force on the subject (+z up; the CoP formula is invariant to the sign convention
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import ezc3d
 import numpy as np
 
-from devices.mocap.trial import FloatArray, ForcePlate, MocapTrial
+from devices.mocap.trial import FloatArray, ForcePlate, MocapFileError, MocapTrial
 
 LOADED_N = 20.0
 """Vertical force (N) below which a plate is unloaded and its CoP undefined (NaN)."""
@@ -88,20 +89,53 @@ def plate_cop(
     return f_lab, cop_xy, tz
 
 
+def _header_frames(path: str | Path) -> int | None:
+    """Frames the C3D header promises (words 4-5: first and last frame, 1-based words of
+    16-bit integers; big-endian when the parameter section's processor type is 86, MIPS), or
+    None when the 16-bit last frame saturates (long trials keep the count elsewhere)."""
+    with open(path, "rb") as fh:
+        head = fh.read(512)
+        if len(head) < 10 or head[0] < 2:
+            return None
+        fh.seek((head[0] - 1) * 512)
+        param = fh.read(4)
+    order = ">" if len(param) == 4 and param[3] == 86 else "<"
+    first, last = struct.unpack(order + "HH", head[6:10])
+    if last == 0xFFFF or last < first:
+        return None
+    return last - first + 1
+
+
 def _strip_prefix(label: str) -> str:
     return label.split(":")[-1].strip()
 
 
 def read_c3d(path: str | Path) -> MocapTrial:
-    """Read a C3D file: points (m, Z-up ground frame) and force plates (see module doc)."""
-    c3d = ezc3d.c3d(str(path))
+    """Read a C3D file: points (m, Z-up ground frame) and force plates (see module doc).
+
+    A file ezc3d cannot parse, or one without a point rate, raises :class:`MocapFileError`."""
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"mocap file not found: {path}")
+    try:
+        c3d = ezc3d.c3d(str(path))
+    except (OSError, RuntimeError, ValueError, IndexError) as e:
+        reason = str(e).split(":")[0].strip() or type(e).__name__
+        raise MocapFileError(f"{path}: not a valid C3D file ({reason})") from None
     params = c3d["parameters"]
-    rate = float(_value(params, "POINT", "RATE")[0])
-    labels = [_strip_prefix(s) for s in _value(params, "POINT", "LABELS")]
+    rate_v = _value(params, "POINT", "RATE")
+    if rate_v is None or len(rate_v) == 0 or not float(rate_v[0]) > 0:
+        raise MocapFileError(f"{path}: the C3D file has no POINT:RATE (no marker data)")
+    rate = float(rate_v[0])
+    labels = [_strip_prefix(s) for s in _value(params, "POINT", "LABELS", [])]
     units = _value(params, "POINT", "UNITS", ["mm"])
     scale = _unit_scale(units[0] if units else "mm")
     raw = c3d["data"]["points"][:3] * scale  # (3, P, T)
     n_frames = raw.shape[2]
+    promised = _header_frames(path)
+    if promised is not None and n_frames < promised:
+        raise MocapFileError(
+            f"{path}: truncated C3D file ({n_frames} of the {promised} frames its header states)"
+        )
     points: dict[str, FloatArray] = {}
     for i, name in enumerate(labels):
         if name in points:
@@ -109,7 +143,12 @@ def read_c3d(path: str | Path) -> MocapTrial:
         xyz = raw[:, i, :].T.astype(np.float64)
         xyz[np.all(xyz == 0.0, axis=1)] = np.nan  # zeros mark gaps in some writers
         points[name] = xyz
-    plates = _read_plates(c3d, params, scale, rate)
+    try:
+        plates = _read_plates(c3d, params, scale, rate)
+    except (KeyError, IndexError, TypeError, ValueError) as e:
+        raise MocapFileError(
+            f"{path}: its FORCE_PLATFORM parameters are inconsistent ({type(e).__name__}: {e})"
+        ) from None
     body_mass = _value(params, "PROCESSING", "Bodymass")
     height = _value(params, "PROCESSING", "Height")
     return MocapTrial(

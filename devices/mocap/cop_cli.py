@@ -1,4 +1,7 @@
-"""``hitl cop FILE [--format c3d|bvh|mvnx] [--out cop.csv]``: CoP analysis of a recorded trial.
+"""``hitl cop FILE [--format c3d|trc|bvh|mvnx] [--markers MAP.toml] [--out cop.csv]``: CoP analysis.
+
+C3D and TRC markers are named through a marker set (:mod:`devices.mocap.marker_sets`),
+detected from the labels or given as a TOML map (``--markers``).
 
 Per frame (CSV, the file's Z-up ground frame, metres, N): time, CoM (x, y, z), CoP estimate
 (x, y), support polygon area (m²), ΔC_P (x, y), τ_v^vir (x, y) and, when the file has force
@@ -30,10 +33,13 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from devices.mocap.cop import CopPipeline, G
-from devices.mocap.sources import Format, load_trial
-from devices.mocap.trial import FloatArray
+from devices.mocap.marker_sets import MarkerSet
+from devices.mocap.sources import FORMATS, Format, load_trial
+from devices.mocap.trial import FloatArray, MocapFileError
 
 STANCE_FRACTION = 0.2
+MIN_FRAMES = 5
+"""The cubic Savitzky–Golay window of the offline c̈ needs at least 5 frames."""
 
 
 def _fill_gaps(x: FloatArray) -> FloatArray:
@@ -49,7 +55,8 @@ def _fill_gaps(x: FloatArray) -> FloatArray:
 
 def offline_dynamic_cop(com: FloatArray, rate: float, window_s: float = 0.11) -> FloatArray:
     """p = c_xy − (c_z/g) c̈_xy with a zero-phase Savitzky–Golay c̈ (cubic), (T, 2) m."""
-    win = max(5, int(round(window_s * rate)) | 1)
+    win = max(MIN_FRAMES, int(round(window_s * rate)) | 1)
+    win = min(win, len(com) if len(com) % 2 else len(com) - 1)
     filled = _fill_gaps(com)
     acc = savgol_filter(filled, win, 3, deriv=2, delta=1.0 / rate, axis=0)
     cop = com[:, :2] - (com[:, 2:3] / G) * acc[:, :2]
@@ -63,11 +70,21 @@ def _rmse(err: FloatArray, mask: np.ndarray) -> list[float]:
 
 
 def run_cop(
-    path: str | Path, fmt: Format | None = None, out: str | Path | None = "cop.csv"
+    path: str | Path,
+    fmt: Format | None = None,
+    out: str | Path | None = "cop.csv",
+    markers: MarkerSet | str | Path | None = None,
 ) -> dict:
-    """Analyse a trial (module doc); writes ``out`` (CSV) unless None, prints and returns RMSEs."""
-    trial, kp, cfg = load_trial(path, fmt)
+    """Analyse a trial (module doc); writes ``out`` (CSV) unless None, prints and returns RMSEs.
+
+    ``markers``: the marker set of a C3D/TRC file (a MarkerSet or a TOML map's path; None:
+    detected from the labels)."""
+    trial, kp, cfg = load_trial(path, fmt, markers=markers)
     n = trial.n_frames
+    if n < MIN_FRAMES:
+        raise MocapFileError(
+            f"{path}: {n} frames, too short for the offline CoP (at least {MIN_FRAMES})"
+        )
     pipeline = CopPipeline(cfg)
     online = CopPipeline(replace(cfg, dynamic=True))
     frames = [{k: v[i] for k, v in kp.items()} for i in range(n)]
@@ -98,6 +115,8 @@ def run_cop(
         trial.plate_force_at_frames() if trial.plates else (np.zeros(n), np.full((n, 2), np.nan))
     )
     result: dict = {"file": str(path), "frames": n, "rate": trial.rate}
+    if trial.marker_set is not None:
+        result.update(marker_set=trial.marker_set, up_axis=trial.up_axis)
     if trial.plates:
         if trial.body_mass:
             bw = trial.body_mass * G
@@ -141,6 +160,9 @@ def _write_csv(path: Path, time, rows, fz, measured, plates: bool) -> None:  # n
 
 
 def _print(result: dict) -> None:
+    if "marker_set" in result:
+        turned = "" if result["up_axis"] == "+z" else f", vertical {result['up_axis']} turned to +z"
+        print(f"{result['file']}: marker set {result['marker_set']}{turned}")
     if "rmse" not in result:
         print(f"{result['file']}: {result['frames']} frames (no force plates: no RMSE)")
         return
@@ -155,10 +177,11 @@ def _print(result: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hitl cop", description=__doc__.splitlines()[0])
     ap.add_argument("file")
-    ap.add_argument("--format", choices=["c3d", "bvh", "mvnx"], default=None)
+    ap.add_argument("--format", choices=FORMATS, default=None)
+    ap.add_argument("--markers", default=None, help="TOML map: landmarks -> marker labels")
     ap.add_argument("--out", default="cop.csv")
     args = ap.parse_args(argv)
-    run_cop(args.file, args.format, args.out)
+    run_cop(args.file, args.format, args.out, args.markers)
     return 0
 
 

@@ -1,4 +1,4 @@
-"""Motion-capture devices: replay (C3D/BVH/MVNX), synthetic (MuJoCo operator), live (Xsens).
+"""Motion-capture devices: replay (C3D/TRC/BVH/MVNX), synthetic (MuJoCo operator), live (Xsens).
 
 Each ``poll(t)`` runs the frames that arrived up to operator time t (s) through the
 :class:`~devices.mocap.cop.CopPipeline` and the
@@ -22,6 +22,7 @@ import numpy as np
 from devices.base import Device, DeviceError, DeviceOutput
 from devices.mocap.cop import CopConfig, CopPipeline, CopResult
 from devices.mocap.keypoints import keypoints_from_mvn
+from devices.mocap.marker_sets import MarkerSet
 from devices.mocap.mode_switch import ModeSwitchConfig, ModeSwitchDetector
 from devices.mocap.sources import Format, load_trial
 from devices.mocap.synthetic import (
@@ -82,7 +83,11 @@ class _MocapDevice(Device):
 
 
 class MocapReplay(_MocapDevice):
-    """Replays a C3D/BVH/MVNX file in real time from the first ``poll`` (``speed`` × time)."""
+    """Replays a C3D/TRC/BVH/MVNX file in real time from the first ``poll`` (``speed`` × time).
+
+    ``markers``: the marker set of a C3D/TRC file (a MarkerSet or a TOML map's path; None:
+    detected from the labels). A file that cannot be used raises
+    :class:`~devices.mocap.trial.MocapFileError` (one line) here, before any connection."""
 
     name = "mocap_replay"
 
@@ -94,11 +99,12 @@ class MocapReplay(_MocapDevice):
         config: CopConfig | None = None,
         mode_config: ModeSwitchConfig | None = None,
         speed: float = 1.0,
+        markers: MarkerSet | str | Path | None = None,
     ) -> None:
         self.path = Path(path)
         self.format = format
         self.speed = speed
-        self.trial, self.keypoints, cfg = load_trial(path, format, config)
+        self.trial, self.keypoints, cfg = load_trial(path, format, config, markers)
         super().__init__(cfg, mode_config)
         self._i = 0
         self._t0: float | None = None

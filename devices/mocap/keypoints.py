@@ -8,20 +8,26 @@ the support polygon and the mode-switch detector use:
 ``l_/r_shoulder``, ``_elbow``, ``_wrist`` (joint centres), ``_hand`` (3rd metacarpal),
 ``l_/r_asis``, ``sacrum`` (pelvis landmarks, for the pelvis frame).
 
-PluginGait/CGM markers (C3D): hip joint centres from the ASIS/sacrum pelvis frame with Bell et
-al. (1990): HJC = mid-ASIS + W (−0.19 x ± 0.36 y − 0.30 z), W the inter-ASIS distance; knee and
-ankle centres from the model outputs when present (``LKJC``/``LFEO``, ``LAJC``/``LTIO``), else
-the lateral marker moved medially along the pelvis' lateral axis by 5 cm (knee) or 3.5 cm
-(ankle); heel ``LHEE``, toe ``LTOE``; shoulder centre = ``LSHO`` 5 cm down; elbow ``LELB``;
-wrist ``LWRI``.
+Marker files (C3D, TRC), whatever their marker set: the set's landmarks
+(:mod:`devices.mocap.marker_sets`: Plug-in Gait, Helen Hayes, ISB/CAST names or a lab's own map)
+give the keypoints. Hip joint centres from the ASIS/sacrum pelvis frame with Bell et al. (1990):
+HJC = mid-ASIS + W (−0.19 x ± 0.36 y − 0.30 z), W the inter-ASIS distance (sacrum: the sacrum
+marker, else the mid posterior iliac spines); knee and ankle centres from the set's joint
+centres when present (model outputs such as ``LKJC``/``LFEO``, or the midpoint of the lateral
+and medial markers), else the lateral marker moved medially along the pelvis' lateral axis by
+5 cm (knee) or 3.5 cm (ankle); heel and toe from the calcaneus and forefoot landmarks (a
+missing heel is placed 6 cm behind the ankle, at the toe's height); shoulder centre = the
+acromion 5 cm down; elbow and wrist from their landmarks.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from devices.mocap.com import pelvis_rotation
-from devices.mocap.trial import FloatArray, MocapTrial
+from devices.mocap.trial import FloatArray
 
 CANONICAL = (
     "pelvis",
@@ -53,20 +59,17 @@ CANONICAL = (
 Keypoints = dict[str, FloatArray]
 
 
-def _first(points: dict[str, FloatArray], *names: str) -> FloatArray | None:
-    for n in names:
-        if n in points and not np.all(np.isnan(points[n])):
-            return points[n]
-    return None
+def _mostly_tracked(x: FloatArray | None) -> bool:
+    return x is not None and float(np.isnan(x[..., 0]).mean()) < 0.5
 
 
-def keypoints_from_plugin_gait(trial: MocapTrial) -> Keypoints:
-    """Canonical keypoints (T, 3) from PluginGait/CGM markers and model outputs (module doc)."""
-    p = trial.points
-    lasi, rasi = p["LASI"], p["RASI"]
-    sacr = _first(p, "SACR")
+def keypoints_from_landmarks(lm: Mapping[str, FloatArray]) -> Keypoints:
+    """Canonical keypoints (T, 3) from a marker set's landmarks (module doc; landmark names in
+    :mod:`devices.mocap.marker_sets`, which checks the needed ones are there)."""
+    lasi, rasi = lm["l_asis"], lm["r_asis"]
+    sacr = lm.get("sacrum")
     if sacr is None:
-        sacr = 0.5 * (p["LPSI"] + p["RPSI"])
+        sacr = 0.5 * (lm["l_psis"] + lm["r_psis"])
     kp: Keypoints = {"l_asis": lasi, "r_asis": rasi, "sacrum": sacr}
     rot = pelvis_rotation(kp)
     assert rot is not None
@@ -75,31 +78,32 @@ def keypoints_from_plugin_gait(trial: MocapTrial) -> Keypoints:
     mid = 0.5 * (lasi + rasi)
     for s, sign in (("l", 1.0), ("r", -1.0)):
         kp[f"{s}_hip"] = mid + width * (-0.19 * x + sign * 0.36 * y - 0.30 * z)
-        side = s.upper()
-        knee = _first(p, f"{side}KJC", f"{side}FEO")
+        knee = lm.get(f"{s}_knee_centre")
         if knee is None:
-            knee = p[f"{side}KNE"] - sign * 0.05 * y
-        ankle = _first(p, f"{side}AJC", f"{side}TIO")
+            knee = lm[f"{s}_knee_lat"] - sign * 0.05 * y
+        ankle = lm.get(f"{s}_ankle_centre")
         if ankle is None:
-            ankle = p[f"{side}ANK"] - sign * 0.035 * y
+            ankle = lm[f"{s}_ankle_lat"] - sign * 0.035 * y
         kp[f"{s}_knee"], kp[f"{s}_ankle"] = knee, ankle
-        toe = p[f"{side}TOE"]
-        heel = _first(p, f"{side}HEE")
-        if heel is None or np.isnan(heel).mean() > 0.5:
+        toe = lm[f"{s}_toe"]
+        heel = lm.get(f"{s}_heel")
+        if heel is None or not _mostly_tracked(heel):
             back = toe - ankle
             back[..., 2] = 0.0
             back = back / np.linalg.norm(back, axis=-1, keepdims=True)
             heel = ankle - 0.06 * back
             heel[..., 2] = toe[..., 2]
         kp[f"{s}_heel"], kp[f"{s}_toe"] = heel, toe
-        arm = [_first(p, f"{side}{m}") for m in ("SHO", "ELB", "WRI")]
-        if all(a is not None and np.isnan(a[:, 0]).mean() < 0.5 for a in arm):
-            kp[f"{s}_shoulder"] = p[f"{side}SHO"] - np.array([0.0, 0.0, 0.05])
-            kp[f"{s}_elbow"] = p[f"{side}ELB"]
-            kp[f"{s}_wrist"] = p[f"{side}WRI"]
+        arm = [lm.get(f"{s}_{m}") for m in ("shoulder", "elbow", "wrist")]
+        if all(_mostly_tracked(a) for a in arm):
+            shoulder, elbow, wrist = arm
+            assert shoulder is not None and elbow is not None and wrist is not None
+            kp[f"{s}_shoulder"] = shoulder - np.array([0.0, 0.0, 0.05])
+            kp[f"{s}_elbow"] = elbow
+            kp[f"{s}_wrist"] = wrist
     kp["pelvis"] = 0.5 * (kp["l_hip"] + kp["r_hip"])
-    if "C7" in p:
-        kp["neck"] = p["C7"]
+    if "c7" in lm:
+        kp["neck"] = lm["c7"]
     return kp
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from devices.mocap.trial import FloatArray, MocapTrial
+from devices.mocap.trial import FloatArray, MocapFileError, MocapTrial
 
 
 def _local(tag: str) -> str:
@@ -27,9 +27,23 @@ def _local(tag: str) -> str:
 
 
 def read_mvnx(path: str | Path) -> MocapTrial:
-    """Read an MVNX file into a MocapTrial (segment origins in m, Z-up)."""
+    """Read an MVNX file into a MocapTrial (segment origins in m, Z-up).
+
+    Raises :class:`MocapFileError` (one line) when the file is not MVNX or lacks its frames."""
+    try:
+        return _read(path)
+    except ET.ParseError as e:
+        raise MocapFileError(f"{path}: not an MVNX file (XML: {e})") from None
+    except (KeyError, ValueError, StopIteration) as e:
+        what = f"no <{e.args[0]}> in a frame" if isinstance(e, KeyError) else str(e) or "empty"
+        raise MocapFileError(f"{path}: not a usable MVNX file ({what})") from None
+
+
+def _read(path: str | Path) -> MocapTrial:
     root = ET.parse(str(path)).getroot()
-    subject = next(e for e in root.iter() if _local(e.tag) == "subject")
+    subject = next((e for e in root.iter() if _local(e.tag) == "subject"), None)
+    if subject is None:
+        raise ValueError("no <subject>")
     rate = float(subject.get("frameRate", "60"))
     labels = [
         e.get("label", "") for e in subject.iter() if _local(e.tag) == "segment" and e.get("label")
@@ -46,6 +60,8 @@ def read_mvnx(path: str | Path) -> MocapTrial:
             com.append(np.array(fields["centerOfMass"].split(), dtype=float)[:3])
         if "footContacts" in fields:
             contacts.append(np.array(fields["footContacts"].split(), dtype=float) > 0.5)
+    if not pos:
+        raise ValueError("no normal frames")
     p = np.stack(pos)
     q = np.stack(quat)
     points: dict[str, FloatArray] = {name: p[:, i] for i, name in enumerate(labels)}

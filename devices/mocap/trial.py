@@ -14,6 +14,12 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
+class MocapFileError(ValueError):
+    """A motion-capture file cannot be used: not the format it claims, truncated, or lacking
+    what the pipeline needs. The message is one line starting with the file's name, with a hint
+    where one helps (the CLI prints it as ``hitl: <message>`` and exits 2)."""
+
+
 @dataclass(slots=True)
 class ForcePlate:
     """One force plate, resampled to nothing: it keeps its own (analog) rate.
@@ -69,6 +75,10 @@ class MocapTrial:
     """Segment name -> (T, 4) unit quaternions (w, x, y, z), ground frame (Xsens, BVH)."""
     foot_contacts: NDArray[np.bool_] | None = None
     """(T, 4) Xsens foot contacts (LeftFoot_Heel, LeftFoot_Toe, RightFoot_Heel, RightFoot_Toe)."""
+    marker_set: str | None = None
+    """The marker set that named the landmarks (C3D, TRC), or None."""
+    up_axis: str = "+z"
+    """The file's own vertical axis before it was turned Z-up (TRC files are often +y)."""
 
     @property
     def n_frames(self) -> int:
