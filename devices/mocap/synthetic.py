@@ -58,11 +58,12 @@ class Phase:
 def lean_script() -> list[Phase]:
     """Stand, lean forward, back, left and right (quasi-static: 1.5–1.6 s ramps, 2 s holds).
 
-    Each lean takes the CoP out of the default dead-zone (50 % of the support polygon's area)
-    by 0.7–1.5 cm and stays 2 cm or more inside the feet: forward 0.12 rad puts the CoP 1.5 cm
-    past the dead-zone's front edge, 2 cm behind the toes; back −0.08 rad 1.7 cm past its
-    back edge; a lateral shift of 0.14 rad (nearly all the weight on one foot) 0.7 cm past its
-    side. Larger leans tip the model over (0.15 rad forward, 0.16 rad sideways).
+    Each lean takes the physical CoP out of the default dead-zone (50 % of the support
+    polygon's area) and keeps it 1 cm or more inside the feet (measured over the holds, seed 0):
+    forward 0.12 rad puts it 14 mm (at least 11 mm) past the dead-zone's front edge; back
+    −0.08 rad 19 mm (15) past its back edge; a lateral shift of ±0.14 rad (nearly all the
+    weight on one foot) 6–8 mm (3) past its side. Larger leans tip the model over (0.15 rad
+    forward, 0.16 rad sideways).
     """
     return [
         Phase(2.0, 0.5, name="stand"),
