@@ -360,9 +360,13 @@ def vertical_axis(landmarks: Mapping[str, FloatArray]) -> tuple[int, float]:
     (the pelvis is ~0.8 m above the forefoot in any standing or walking frame)."""
     up = 0.5 * (landmarks["l_asis"] + landmarks["r_asis"])
     up = up - 0.5 * (landmarks["l_toe"] + landmarks["r_toe"])
-    v = np.nanmedian(up.reshape(-1, 3), axis=0)
+    rows = up.reshape(-1, 3)
+    rows = rows[np.isfinite(rows).all(axis=1)]
+    if len(rows) == 0:  # no frame has both: nothing to tell, keep the file's axes
+        return 2, 1.0
+    v = np.median(rows, axis=0)
     axis = int(np.argmax(np.abs(v)))
-    return axis, float(np.sign(v[axis]))
+    return axis, -1.0 if v[axis] < 0 else 1.0
 
 
 def to_z_up(axis: int, sign: float) -> FloatArray:
