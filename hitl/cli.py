@@ -168,7 +168,7 @@ def _mocap_device(source: str, file: str | None, fmt: str | None, args: argparse
 
     if source == "replay":
         if not file:
-            raise SystemExit("hitl operator: --source replay needs --file (C3D, BVH or MVNX)")
+            raise SystemExit("hitl operator: --source replay needs --file (C3D, TRC, BVH or MVNX)")
         if not Path(file).is_file():
             raise FileNotFoundError(f"mocap file not found: {file}")
         return MocapReplay(file, fmt, speed=args.speed, markers=args.markers)  # type: ignore[arg-type]
