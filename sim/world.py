@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from sim import MOCA_MJCF, SCENES_DIR
+from sim.drag import DragField
 
 #: Scene names understood by :func:`build_model` (a path to an MJCF file also works).
 SCENES: dict[str, Path] = {
@@ -40,6 +41,9 @@ SCENES: dict[str, Path] = {
     "table": SCENES_DIR / "table.xml",
     "door": SCENES_DIR / "door.xml",
     "drill": SCENES_DIR / "drill.xml",
+    "debris": SCENES_DIR / "debris.xml",
+    "materials": SCENES_DIR / "materials.xml",
+    "materials_obstacle": SCENES_DIR / "materials_obstacle.xml",
 }
 #: Controlled robot joints in q/v order.
 ROBOT_JOINTS: tuple[str, ...] = (
@@ -301,6 +305,9 @@ class SimWorld:
         self._eq_rows = [rows_of.get(mujoco.mjtEq(int(t)), -1) for t in m.eq_type]
         self._grasp_force = np.zeros(3)
         self._watches: list[ContactWatch] = []
+        #: the scene's viscous regions (``sim.drag``), applied before every step; None if the
+        #: scene declares none
+        self.drag: DragField | None = DragField.from_model(m)
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -330,6 +337,8 @@ class SimWorld:
         self._grasp_force[:] = 0.0
         for watch in self._watches:
             watch.clear()
+        if self.drag is not None:
+            self.drag.forget()  # mj_reset* cleared qfrc_applied
         mujoco.mj_forward(m, d)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -590,6 +599,36 @@ class SimWorld:
             raise KeyError(f"site {name!r} not in the model")
         return self.data.site_xpos[s].copy()
 
+    def site_box(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World centre (3,) [m], rotation (3, 3) and size (3,) of site ``name`` (copies).
+        For a box site the size is its half extents; for a cylinder (radius, half length, 0)
+        along the site's z. Scenarios build expectancy regions from such sites."""
+        s = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if s < 0:
+            raise KeyError(f"site {name!r} not in the model")
+        d = self.data
+        return (
+            d.site_xpos[s].copy(),
+            d.site_xmat[s].reshape(3, 3).copy(),
+            self.model.site_size[s].copy(),
+        )
+
+    def set_mocap_pose(
+        self, body: str, position: np.ndarray, quaternion: np.ndarray | None = None
+    ) -> None:
+        """Move the mocap body ``body`` to ``position`` (world, m) and optionally the unit
+        quaternion (w, x, y, z); kinematics are recomputed (``mj_forward``). For scene setup
+        (e.g. a container shifted from where the perception saw it)."""
+        m = self.model
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
+        if b < 0 or m.body_mocapid[b] < 0:
+            raise KeyError(f"{body!r} is not a mocap body of the model")
+        k = int(m.body_mocapid[b])
+        self.data.mocap_pos[k] = position
+        if quaternion is not None:
+            self.data.mocap_quat[k] = quaternion
+        mujoco.mj_forward(m, self.data)
+
     def body_geoms(self, name: str, subtree: bool = False) -> np.ndarray:
         """Ids of the collision geoms (contype or conaffinity non-zero) of body ``name``.
 
@@ -645,6 +684,8 @@ class SimWorld:
         for _ in range(n):
             if self._ee_wrench_on:
                 self._update_xfrc()
+            if self.drag is not None:
+                self.drag.apply(m, d)
             mujoco.mj_step2(m, d)
             if self._grasp_eq >= 0:
                 self._capture_grasp_force()
