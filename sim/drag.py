@@ -4,23 +4,28 @@ A material the tool stirs through (seeds, soil, expanded clay) is modelled as a 
 the world in which a probe point (a site on the tool, e.g. the tip of the stick) feels the
 linear drag
 
-    f = −c s(depth) (v_probe − v_region)          (N, world frame)
+    f = −c s(depth) v_probe          (N, world frame)
 
 with c the material's coefficient (N s/m) and s a ramp from 0 at the region's boundary to 1
 at ``margin`` (m) inside it (so entering a material is not a force step; margin 0: a step).
-depth is the distance from the probe to the nearest face of the box. v_region is the region
-site's own velocity (zero for a static or mocap container). The force acts at the probe point
-of the probe's body, through ``mj_applyFT`` into ``qfrc_applied`` (the same physics as
-``xfrc_applied`` at that point, without touching the rows other code writes). Each step the
-field removes its previous contribution before adding the new one, so it composes with other
-writers of ``qfrc_applied`` that add.
+depth is the distance from the probe to the nearest face of the box. The region is assumed
+at rest during a run (a static or mocap container, placed before the run).
+
+The drag is rendered by three velocity actuators per probe (site transmission, zero control,
+force −k_v × the site's velocity along one of its axes; :func:`add_drag_actuators` adds them
+to the spec, :func:`sim.world.build_spec` calls it). Before every step the field sets their
+k_v to Σ_regions c s. Along three orthonormal axes this is the isotropic −c s v, and MuJoCo's
+``implicitfast`` integrator takes the velocity derivative of actuator forces into account, so
+the drag is integrated implicitly: a tool tip with little effective mass (a stick at the end
+of the wrist: tens of grams) in a stiff material (c Δt / m ≫ 2) stays stable, where an
+explicit force (``xfrc_applied``) at the same point diverges.
 
 A scene declares its regions and probes in ``<custom>``:
 
 .. code-block:: xml
 
     <text name="drag_probes" data="stick_tip"/>          <!-- probe sites -->
-    <numeric name="drag_soil" data="456 0.01"/>           <!-- c [N s/m], margin [m] -->
+    <numeric name="drag_soil" data="455 0.01"/>           <!-- c [N s/m], margin [m] -->
     ...
     <site name="drag_soil" type="box" size="hx hy hz" .../>   <!-- the region, any body -->
 
@@ -42,6 +47,38 @@ F = NDArray[np.float64]
 DRAG_PREFIX = "drag_"
 #: Name of the custom text listing the probe sites.
 PROBES_TEXT = "drag_probes"
+#: The probe's three drag actuators are named drag_<probe site>_x, _y, _z.
+AXES = ("x", "y", "z")
+
+
+def probe_names(texts: list[tuple[str, str]]) -> list[str]:
+    """The probe sites listed in the ``drag_probes`` text among (name, data) pairs."""
+    for name, data in texts:
+        if name == PROBES_TEXT:
+            return data.split()
+    return []
+
+
+def add_drag_actuators(spec: mujoco.MjSpec) -> None:
+    """Add the drag actuators of every probe the spec's ``drag_probes`` text lists: three
+    velocity-type actuators on the probe site, along its x, y, z axes, gain 0 (set per step
+    by :class:`DragField`), no control."""
+    for site in probe_names([(t.name, t.data) for t in spec.texts]):
+        if spec.site(site) is None:
+            raise ValueError(f"drag probe {site!r} is not a site of the scene")
+        for i, axis in enumerate(AXES):
+            gear = [0.0] * 6
+            gear[i] = 1.0
+            spec.add_actuator(
+                name=f"drag_{site}_{axis}",
+                trntype=mujoco.mjtTrn.mjTRN_SITE,
+                target=site,
+                gear=gear,
+                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                gainprm=[0.0] * 10,
+                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+                biasprm=[0.0] * 10,
+            )
 
 
 @dataclass(slots=True)
@@ -56,21 +93,31 @@ class DragRegion:
 
 
 class DragField:
-    """The drag regions and probes of a model, applied before every physics step."""
+    """The drag regions and probes of a model, set before every physics step."""
 
     def __init__(self, model: mujoco.MjModel, regions: list[DragRegion], probes: list[int]):
         self.regions = {r.name: r for r in regions}
         self.probes = probes
-        self._probe_body = [int(model.site_bodyid[p]) for p in probes]
-        self._last = np.zeros(model.nv)
-        self._now = np.zeros(model.nv)
+        self._act: list[list[int]] = []
+        for p in probes:
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, p)
+            ids = [
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"drag_{name}_{a}")
+                for a in AXES
+            ]
+            if min(ids) < 0:
+                raise ValueError(
+                    f"drag probe {name!r} has no drag actuators: build the model with "
+                    "sim.world.build_spec or call sim.drag.add_drag_actuators(spec)"
+                )
+            self._act.append(ids)
         self._vel = np.zeros(6)
-        self._vreg = np.zeros(6)
-        self._zero3 = np.zeros(3)
+        self.kv = np.zeros(len(probes))
+        """The damping (N s/m) each probe's actuators render in the current step."""
         self.forces = np.zeros((len(probes), 3))
-        """Drag force (N, world) on each probe in the last step."""
+        """Drag force (N, world) on each probe in the current step (−k_v v)."""
         self.inside: list[str | None] = [None] * len(probes)
-        """The (first) region each probe was in during the last step, or None."""
+        """The (first) region each probe is in during the current step, or None."""
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> DragField | None:
@@ -144,36 +191,33 @@ class DragField:
 
     # ----------------------------------------------------------------- stepping
     def forget(self) -> None:
-        """Drop the record of the last contribution (after ``mj_resetData`` cleared
-        ``qfrc_applied``)."""
-        self._last[:] = 0.0
+        """Clear the per-step record (e.g. after a reset)."""
         self.forces[:] = 0.0
+        self.kv[:] = 0.0
         self.inside = [None] * len(self.probes)
 
     def apply(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """Replace last step's drag in ``qfrc_applied`` by this step's (velocities must be
-        current, as they are between ``mj_step1`` and ``mj_step2``)."""
-        now = self._now
-        now[:] = 0.0
-        for k, (site, body) in enumerate(zip(self.probes, self._probe_body, strict=True)):
-            f = self.forces[k]
-            f[:] = 0.0
-            self.inside[k] = None
+        """Set this step's drag from the current positions (velocities must be current, as
+        they are between ``mj_step1`` and ``mj_step2``, for :attr:`forces`)."""
+        for k, site in enumerate(self.probes):
             p = data.site_xpos[site]
+            kv = 0.0
+            self.inside[k] = None
             for r in self.regions.values():
-                s = self.ramp(r, self.depth(model, data, r.site, p))
-                if s <= 0.0 or r.c <= 0.0:
+                if r.c <= 0.0:
                     continue
-                if self.inside[k] is None:
-                    self.inside[k] = r.name
+                s = self.ramp(r, self.depth(model, data, r.site, p))
+                if s > 0.0:
+                    kv += r.c * s
+                    if self.inside[k] is None:
+                        self.inside[k] = r.name
+            self.kv[k] = kv
+            for a in self._act[k]:
+                model.actuator_biasprm[a, 2] = -kv
+                data.ctrl[a] = 0.0
+            f = self.forces[k]
+            if kv > 0.0:
                 mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, site, self._vel, 0)
-                mujoco.mj_objectVelocity(
-                    model, data, mujoco.mjtObj.mjOBJ_SITE, r.site, self._vreg, 0
-                )
-                # the region's velocity at p: v_site + ω × (p − x_site)
-                vr = self._vreg[3:] + np.cross(self._vreg[:3], p - data.site_xpos[r.site])
-                f -= r.c * s * (self._vel[3:] - vr)
-            if np.any(f):
-                mujoco.mj_applyFT(model, data, f, self._zero3, p, body, now)
-        data.qfrc_applied += now - self._last
-        self._last[:] = now
+                np.multiply(self._vel[3:], -kv, out=f)
+            else:
+                f[:] = 0.0

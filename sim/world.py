@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 
 from sim import MOCA_MJCF, SCENES_DIR
-from sim.drag import DragField
+from sim.drag import DragField, add_drag_actuators
 
 #: Scene names understood by :func:`build_model` (a path to an MJCF file also works).
 SCENES: dict[str, Path] = {
@@ -63,6 +63,8 @@ GRASPABLE_TEXT: str = "graspable"
 GRASP_PREFIX: str = "grasp_"
 #: The robot body that grasps (welds are between it and the object).
 HAND_BODY: str = "hand"
+#: Name of the scene's ``<custom><numeric>`` declaring a tool mounted on the hand.
+HAND_TOOL_NUMERIC: str = "hand_tool"
 #: solref of the grasp welds: 5 ms time constant, critically damped (like the base locks).
 GRASP_SOLREF: tuple[float, float] = (0.005, 1.0)
 
@@ -89,6 +91,8 @@ def build_spec(scene: str | Path = "table") -> mujoco.MjSpec:
     frame = spec.worldbody.add_frame(name="moca_mount")
     with _mujoco_log_off():  # see compile_spec
         spec.attach(robot, prefix="", frame=frame)  # keep the robot's names ("ee", "base_x", ...)
+    mount_hand_tool(spec)
+    add_drag_actuators(spec)  # the scene's viscous regions, if it declares any (sim/drag.py)
     for name, joint in zip(BASE_LOCKS, ROBOT_JOINTS[:3], strict=True):
         spec.add_equality(
             name=name,
@@ -113,6 +117,41 @@ def build_spec(scene: str | Path = "table") -> mujoco.MjSpec:
             solref=list(GRASP_SOLREF),
         )
     return spec
+
+
+def mount_hand_tool(spec: mujoco.MjSpec) -> None:
+    """Mount the tool a scene declares in ``<numeric name="hand_tool" data="length radius"/>``
+    rigidly on the hand: a massless capsule ``tool`` (m) from the ``ee`` site along the hand's
+    z axis (the pointing direction), collision classes 2/2 like a held tool (it touches the
+    scene, 7/7, and the base, not the arm nor the floor), and a site ``tool_tip`` at its end,
+    ``length`` m from the EE along the EE's z axis. Massless, so the robot's dynamics (and
+    Pinocchio's model of it) are unchanged; being part of the hand, it is as rigid as the hand
+    (a welded free body would bend at the weld, a soft constraint scaled by the tool's small
+    inertia, under a drag torque at its tip)."""
+    for num in spec.numerics:
+        if num.name != HAND_TOOL_NUMERIC:
+            continue
+        data = list(num.data)
+        if len(data) != 2 or not all(np.isfinite(data)) or not (0 < data[1] < data[0] < 1.0):
+            raise ValueError(
+                "hand_tool: data must be 'length radius' in m, 0 < radius < length < 1"
+            )
+        length, radius = data
+        hand = spec.body(HAND_BODY)
+        ee = spec.site("ee")
+        z0 = float(ee.pos[2])
+        hand.add_geom(
+            name="tool",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0.0, 0.0, z0, 0.0, 0.0, z0 + length],
+            size=[radius, 0.0, 0.0],
+            mass=0.0,
+            contype=2,
+            conaffinity=2,
+            rgba=[0.75, 0.75, 0.8, 1.0],
+        )
+        hand.add_site(name="tool_tip", pos=[0.0, 0.0, z0 + length], size=[0.004, 0, 0])
+        return
 
 
 def graspable_bodies(spec: mujoco.MjSpec) -> tuple[str, ...]:
@@ -308,6 +347,15 @@ class SimWorld:
         #: the scene's viscous regions (``sim.drag``), applied before every step; None if the
         #: scene declares none
         self.drag: DragField | None = DragField.from_model(m)
+        #: indices of the drag probes on the hand's subtree (their drag passes the F/T sensor)
+        self._drag_on_hand: list[int] = []
+        if self.drag is not None:
+            for k, site in enumerate(self.drag.probes):
+                b = int(m.site_bodyid[site])
+                while b > 0 and b != self._hand_body:
+                    b = int(m.body_parentid[b])
+                if b == self._hand_body:
+                    self._drag_on_hand.append(k)
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -338,7 +386,7 @@ class SimWorld:
         for watch in self._watches:
             watch.clear()
         if self.drag is not None:
-            self.drag.forget()  # mj_reset* cleared qfrc_applied
+            self.drag.forget()
         mujoco.mj_forward(m, d)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -387,7 +435,9 @@ class SimWorld:
         """External wrench on the hand (6,) = (F [N], M [N m]), WORLD frame, moment about the EE.
 
         Sign: the wrench the environment applies to the robot (push the hand towards +x and
-        F_x > 0). Computed from the F/T sensor by removing the hand subtree's own weight
+        F_x > 0). The drag of a viscous region on a probe of the hand (a tool's tip, see
+        ``sim.drag``) is included, as a real sensor would measure it. Computed from the F/T
+        sensor by removing the hand subtree's own weight
         (palm + fingers, mass ``hand_mass``, at its current CoM), i.e. quasi-static: the hand's
         inertial forces (m a, angular momentum rate) are neglected, so the value is exact at
         rest and off by about hand_mass * a_hand while moving.
@@ -407,6 +457,15 @@ class SimWorld:
         out = np.empty(6)
         out[:3] = F
         out[3:] = -t_par - c1 - c2
+        if self._drag_on_hand and self.drag is not None:
+            # the drag is rendered by actuators (joint space), which MuJoCo's F/T sensor does
+            # not see; a real sensor between arm and hand would: add it at its probe point
+            p_ee = d.site_xpos[self._ee_site]
+            for k in self._drag_on_hand:
+                f = self.drag.forces[k]
+                out[:3] += f
+                mujoco.mju_cross(c1, d.site_xpos[self.drag.probes[k]] - p_ee, f)
+                out[3:] += c1
         return out
 
     def warnings(self) -> dict[str, int]:

@@ -481,8 +481,7 @@ class SelfTuningVectorPolicy(_SelfTuningBase):
         """Learned k_st,exploration per region name (N/m); editable (e.g. loaded)."""
         self.k_st = c.law.k_min
         self.p_hat = np.full(3, math.nan)
-        self.frame = np.eye(3)
-        """U of Eq. 3.13 for the current P̂ (identity before the first motion)."""
+        self._frame = np.eye(3)
         self.fault: FaultEvent | None = None
         self._slope = ForceSlopeDetector(c.slope) if c.slope is not None else None
         self._kc = np.zeros((3, 3))
@@ -499,7 +498,6 @@ class SelfTuningVectorPolicy(_SelfTuningBase):
         self.k_st = law.k_min
         self._has_dir = False
         self.p_hat[:] = math.nan
-        self.frame[:] = np.eye(3)
         self._region: str | None = None  # region of the current I_e visit
         self._exploring = False
         self._visit_max = law.k_min
@@ -511,6 +509,14 @@ class SelfTuningVectorPolicy(_SelfTuningBase):
             self.tank.release()
         self._key_unset = True
         self._write(active=False)
+
+    @property
+    def frame(self) -> F:
+        """U of Eq. 3.13 for the current P̂ (:func:`motion_frame`; identity before the first
+        motion). K_c and D_c do not depend on U's 2nd and 3rd columns."""
+        if not self._has_dir:
+            return np.eye(3)
+        return motion_frame(self.p_hat, out=self._frame)
 
     @property
     def faulted(self) -> bool:
@@ -542,7 +548,6 @@ class SelfTuningVectorPolicy(_SelfTuningBase):
             n = math.sqrt(float(p @ p))
             if n > law.min_motion:
                 np.multiply(p, 1.0 / n, out=self.p_hat)
-                motion_frame(self.p_hat, out=self.frame)
                 self._has_dir = True
                 moving = True
         self._visit(i_e and not self.faulted, region)

@@ -1,6 +1,6 @@
 <!-- Material exploration scene (thesis §3.3.2, Fig. 3.12, Table 3.1): a container on a stand in
-     front of the robot, divided into three compartments holding three materials, and a 27 cm
-     metal stick for the hand to hold. The robot's base origin starts at the world origin
+     front of the robot, divided into three compartments holding three materials; the hand
+     holds a 27 cm metal stick. The robot's base origin starts at the world origin
      facing +x; the Panda's base is at (0.20, 0, 0.40), so the thesis' layout (Table 3.1, in
      the Panda's frame: x 0.36 .. 0.66, z about 0.10) is shifted by (+0.20, 0, +0.40).
 
@@ -17,22 +17,25 @@
 
      Each material fills its compartment from z = 0.38 to the surface z = 0.50 (12 cm). It is a
      viscous region (sim/drag.py): the box site drag_<material> and the numeric of the same
-     name (c, 1 cm boundary ramp). The probe is the stick's tip (site stick_tip): only it
+     name (c, 1 cm boundary ramp). The probe is the stick's tip (site tool_tip): only it
      feels the drag. The materials' visual boxes do not collide; the walls, the dividers and
-     the bottom do (contype 7 / conaffinity 7: floor, base, arm, and the stick (2/2)).
+     the bottom do (contype 7 / conaffinity 7: floor, base, arm, and the tool (2/2)).
 
-     Stick (`stick`, free body, 0.15 kg, graspable): the body frame is the grip, the stick
-     runs 0.27 m down the body's -z to the tip; placed hanging above material 1 at
-     (0.62, 0.19625, 0.82), tip at z = 0.55. Its geom is contype 2 / conaffinity 2: it touches
-     the container and the stand, not the hand that holds it nor the floor. -->
+     Tool: the thesis' 27 cm metal stick, held by the hand. It is mounted rigidly on the hand
+     (numeric hand_tool = length, radius; sim.world.mount_hand_tool): a massless 5 mm capsule
+     `tool` from the EE 0.27 m along the EE's z axis (the hand's pointing direction), its tip
+     the site `tool_tip`, which is the drag probe. A free stick welded to the hand would bend
+     at the weld (a soft constraint scaled by the stick's small inertia) under the drag's
+     moment: 30 deg in soil (measured). Its geom is contype 2 / conaffinity 2: it touches the
+     container and the stand, not the floor. -->
 <mujoco model="materials">
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
     <global azimuth="200" elevation="-30"/>
   </visual>
   <custom>
-    <text name="graspable" data="stick"/>
-    <text name="drag_probes" data="stick_tip"/>
+    <numeric name="hand_tool" data="0.27 0.005"/>
+    <text name="drag_probes" data="tool_tip"/>
     <numeric name="drag_seeds" data="250 0.01"/>
     <numeric name="drag_soil" data="455 0.01"/>
     <numeric name="drag_clay" data="325 0.01"/>
@@ -60,7 +63,6 @@
     <material name="seeds" rgba="0.85 0.78 0.55 1"/>
     <material name="soil" rgba="0.30 0.20 0.12 1"/>
     <material name="clay" rgba="0.72 0.40 0.22 1"/>
-    <material name="steel" rgba="0.75 0.75 0.8 1"/>
   </asset>
   <worldbody>
     <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>
@@ -97,12 +99,5 @@
       <site name="drag_clay" class="region" size="0.15 0.10375 0.06" pos="0 -0.22625 0.06"/>
     </body>
 
-    <body name="stick" pos="0.62 0.19625 0.82">
-      <freejoint name="stick"/>
-      <site name="stick_grip" pos="0 0 0" size="0.006" rgba="0 1 0 1"/>
-      <geom name="stick" type="capsule" size="0.005" fromto="0 0 0.02 0 0 -0.265" mass="0.15"
-            contype="2" conaffinity="2" material="steel"/>
-      <site name="stick_tip" pos="0 0 -0.27" size="0.004" rgba="1 0 0 1"/>
-    </body>
   </worldbody>
 </mujoco>

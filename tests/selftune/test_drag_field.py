@@ -1,16 +1,15 @@
 """The viscous regions (sim/drag.py) in isolation: a body pushed through a region at constant
-speed feels −c v, a free body entering it slows as exp(−c t / m), the boundary ramp, and the
-bookkeeping of qfrc_applied. Real MuJoCo, simulation time."""
+speed feels −c v, a free body in it slows as the implicit (backward-Euler) step of m v̇ = −c v
+prescribes, and stays stable where an explicit force would diverge; the boundary ramp. Real
+MuJoCo, simulation time."""
 
 from __future__ import annotations
-
-import math
 
 import mujoco
 import numpy as np
 import pytest
 
-from sim.drag import DragField
+from sim.drag import DragField, add_drag_actuators
 
 C, MARGIN, MASS, KV = 200.0, 0.02, 1.5, 20000.0
 REGION_X = (0.4, 0.6)  # the box's x extent
@@ -18,6 +17,7 @@ REGION_X = (0.4, 0.6)  # the box's x extent
 XML = f"""
 <mujoco>
   <option timestep="0.001" integrator="implicitfast" gravity="0 0 0"/>
+  <compiler autolimits="true"/>
   <custom>
     <text name="drag_probes" data="tip"/>
     <numeric name="drag_goo" data="{C} {MARGIN}"/>
@@ -45,8 +45,10 @@ def expected_scale(x: float, y: float) -> float:
     return 0.0 if depth < 0 else min(1.0, depth / MARGIN)
 
 
-def world() -> tuple[mujoco.MjModel, mujoco.MjData, DragField]:
-    m = mujoco.MjModel.from_xml_string(XML)
+def world(xml: str = XML) -> tuple[mujoco.MjModel, mujoco.MjData, DragField]:
+    spec = mujoco.MjSpec.from_string(xml)
+    add_drag_actuators(spec)
+    m = spec.compile()
     d = mujoco.MjData(m)
     field = DragField.from_model(m)
     assert field is not None
@@ -63,7 +65,9 @@ def step(m: mujoco.MjModel, d: mujoco.MjData, field: DragField) -> None:
 def test_constant_speed_push_feels_minus_c_v() -> None:
     m, d, field = world()
     v = np.array([0.08, 0.03])
-    d.ctrl[:] = v
+    drag_acts = [m.actuator(f"drag_tip_{a}").id for a in "xyz"]
+    push = [m.actuator("push_x").id, m.actuator("push_y").id]
+    d.ctrl[push] = v
     d.qvel[:] = v
     checked = 0
     d.qpos[1] = -0.19  # start within the ramp of the y faces, then move inward
@@ -77,32 +81,38 @@ def test_constant_speed_push_feels_minus_c_v() -> None:
         assert f[2] == 0.0
         # the push holds the speed: short of it by at most the drag over the gain, c v / kv
         assert np.all(np.abs(v_now - v) <= C * np.abs(v) / KV + 1e-12)
-        # and the push that keeps the speed balances it (velocity actuators' force)
+        # MuJoCo rendered it: the drag actuators' force (site axes = world axes here)
+        assert d.actuator_force[drag_acts] == pytest.approx(f, rel=1e-9, abs=1e-12)
+        # and the push that keeps the speed balances it
         if 0.45 < x < 0.55:
-            assert -d.actuator_force == pytest.approx(f[:2], rel=2e-3)
+            assert -d.actuator_force[push] == pytest.approx(f[:2], rel=2e-3)
             checked += 1
         if s == 0.0:
             assert np.all(f == 0.0) and field.inside[0] is None
         else:
             assert field.inside[0] == "goo"
     assert checked > 500
-    assert d.qfrc_applied == pytest.approx([0.0, 0.0])  # out of the region again
+    assert field.kv[0] == 0.0 and not np.any(d.actuator_force[drag_acts])  # out again
+    assert not np.any(d.qfrc_applied) and not np.any(d.xfrc_applied)
 
 
-def test_a_free_body_entering_slows_exponentially() -> None:
+@pytest.mark.parametrize("c", [C, 30000.0])
+def test_a_free_body_in_the_region_slows_as_the_implicit_step_says(c: float) -> None:
+    """m v̇ = −c v, integrated by implicitfast with the actuator's velocity derivative:
+    v_n = v_0 / (1 + c Δt / m)^n. With c Δt / m = 20 an explicit force (factor 1 − 20 per
+    step) would diverge; the implicit one decays monotonically."""
     m, d, field = world()
-    m.actuator_gainprm[:, 0] = 0.0  # no push: the body coasts
-    m.actuator_biasprm[:, 2] = 0.0
-    d.qpos[0] = REGION_X[0] + MARGIN + 1e-3  # just past the ramp
+    field.set_coefficient("goo", c)
+    m.actuator_gainprm[m.actuator("push_x").id, 0] = 0.0  # no push: the body coasts
+    m.actuator_biasprm[m.actuator("push_x").id, 2] = 0.0
+    d.qpos[0] = 0.5
     d.qvel[0] = 0.05
-    mujoco.mj_forward(m, d)
-    v0, t0 = float(d.qvel[0]), float(d.time)
-    for _ in range(500):
+    ratio = 1.0 / (1.0 + c * m.opt.timestep / MASS)
+    v = 0.05
+    for _ in range(40):
         step(m, d, field)
-    t = float(d.time) - t0
-    # m v̇ = −c v: v = v0 exp(−c t / m) (implicit-in-time forcing: first order in the step)
-    assert d.qvel[0] == pytest.approx(v0 * math.exp(-C * t / MASS), rel=0.02)
-    assert d.qvel[0] < 0.01 * v0 * 10
+        v *= ratio
+        assert d.qvel[0] == pytest.approx(v, rel=1e-9) and d.qvel[0] > 0.0
 
 
 def test_coefficient_changes_and_bad_input() -> None:
@@ -116,19 +126,6 @@ def test_coefficient_changes_and_bad_input() -> None:
         field.set_coefficient("goo", -1.0)
     with pytest.raises(KeyError, match="goo"):
         field.set_coefficient("honey", 1.0)
-
-
-def test_other_writers_of_qfrc_applied_are_kept() -> None:
-    m, d, field = world()
-    d.qpos[0], d.qvel[0] = 0.5, 0.1
-    d.qfrc_applied[1] = 3.0  # someone else's generalized force
-    mujoco.mj_forward(m, d)
-    field.apply(m, d)
-    assert d.qfrc_applied[1] == 3.0 and d.qfrc_applied[0] == pytest.approx(-C * 0.1)
-    d.qpos[0] = 0.0  # out of the region: the drag is removed, the other force stays
-    mujoco.mj_forward(m, d)
-    field.apply(m, d)
-    assert d.qfrc_applied.tolist() == [0.0, 3.0]
 
 
 @pytest.mark.parametrize(
@@ -160,7 +157,7 @@ def test_bad_declarations_are_refused(custom: str, site: str, match: str) -> Non
     xml = f"""<mujoco><custom><text name="drag_probes" data="p"/>{custom}</custom>
       <worldbody>{site}<site name="p"/></worldbody></mujoco>"""
     with pytest.raises(ValueError, match=match):
-        DragField.from_model(mujoco.MjModel.from_xml_string(xml))
+        world(xml)
 
 
 def test_no_regions_no_field_and_regions_need_probes() -> None:
@@ -168,4 +165,10 @@ def test_no_regions_no_field_and_regions_need_probes() -> None:
     xml = """<mujoco><custom><numeric name="drag_goo" data="1"/></custom>
       <worldbody><site name="drag_goo" type="box" size="1 1 1"/></worldbody></mujoco>"""
     with pytest.raises(ValueError, match="no probes"):
-        DragField.from_model(mujoco.MjModel.from_xml_string(xml))
+        world(xml)
+    # probes without their actuators (a model not built through add_drag_actuators)
+    with pytest.raises(ValueError, match="no drag actuators"):
+        DragField.from_model(mujoco.MjModel.from_xml_string(XML))
+    bad = XML.replace('data="tip"', 'data="nowhere"')
+    with pytest.raises(ValueError, match="not a site"):
+        world(bad)

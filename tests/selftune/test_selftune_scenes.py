@@ -7,6 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from robot_side.model import MocaModel
+from robot_side.scenarios import DRILL_HAND_ROTATION, solve_arm_ik
 from sim import SCENES, SimWorld
 
 # the documented drag coefficients (sim/scenes/materials.xml, sim/SCENARIOS.md), N s/m
@@ -36,8 +38,7 @@ def test_materials_have_the_documented_drag_in_table_3_1_layout(materials: SimWo
     assert {n: r.c for n, r in w.drag.regions.items()} == DOCUMENTED
     assert all(r.margin == 0.01 for r in w.drag.regions.values())
     assert numeric(w.model, "water_soil")[0] == WATERED_SOIL > DOCUMENTED["soil"]
-    assert [w.model.site(p).name for p in w.drag.probes] == ["stick_tip"]
-    assert "stick" in w.grasp_welds
+    assert [w.model.site(p).name for p in w.drag.probes] == ["tool_tip"]
     boxes = {n: w.site_box(f"drag_{n}") for n in DOCUMENTED}
     for _, (c, R, h) in boxes.items():
         assert np.allclose(R, np.eye(3))
@@ -53,47 +54,55 @@ def test_materials_have_the_documented_drag_in_table_3_1_layout(materials: SimWo
         assert boxes[a][0][1] + boxes[a][2][1] < boxes[b][0][1] - boxes[b][2][1]
 
 
-def test_the_stick_collides_with_the_container_not_with_the_hand(materials: SimWorld) -> None:
-    m = materials.model
+def test_the_tool_is_rigid_massless_and_touches_the_container(materials: SimWorld) -> None:
+    w = materials
+    m = w.model
+    empty = SimWorld(scene="empty")
+    hand = m.body("hand").id
+    assert m.body_subtreemass[hand] == empty.model.body_subtreemass[empty.model.body("hand").id]
+    assert m.geom("tool").bodyid[0] == hand and m.geom("tool").size[0] == pytest.approx(0.005)
+    ee, R = w.ee_pose()
+    assert np.allclose(w.site_position("tool_tip"), ee + 0.27 * R[:, 2])  # 27 cm along EE z
 
     def touch(g1: str, g2: str) -> bool:
         a, b = m.geom(g1), m.geom(g2)
         return bool((a.contype & b.conaffinity) or (b.contype & a.conaffinity))
 
     for g in ("wall_xpos", "wall_xneg", "wall_ypos", "wall_yneg", "divider_12", "stand"):
-        assert touch("stick", g)
-    hand_geoms = [m.geom(i).name for i in range(m.ngeom) if m.geom_bodyid[i] == m.body("hand").id]
-    assert hand_geoms and not any(touch("stick", g) for g in hand_geoms)
-    assert not touch("stick", "soil")  # the materials themselves are only drag
+        assert touch("tool", g)
+    assert not touch("tool", "floor")
+    assert not touch("tool", "soil")  # the materials themselves are only drag
 
 
 def test_the_tip_in_the_soil_feels_the_drag_and_watering_raises_it() -> None:
     w = SimWorld(scene="materials")
     m, d = w.model, w.data
     assert w.drag is not None
-    j = m.joint("stick")
     c_soil, _, _ = w.site_box("drag_soil")
-    tip = np.array([c_soil[0], c_soil[1], 0.45])  # 5 cm deep in the soil
-    v = np.array([0.05, -0.01, 0.0])
-    d.qpos[j.qposadr[0] : j.qposadr[0] + 7] = [*(tip + [0, 0, 0.27]), 1, 0, 0, 0]
-    d.qvel[j.dofadr[0] : j.dofadr[0] + 6] = [*v, 0, 0, 0]
-    mujoco.mj_forward(m, d)
-    assert np.allclose(w.site_position("stick_tip"), tip)
-    w.step()
-    assert w.drag.inside == ["soil"]
-    assert w.drag.forces[0] == pytest.approx(-DOCUMENTED["soil"] * v)
-    # the generalized force is that force at the tip: Jᵀ f
+    moca = MocaModel.from_mjcf()
+    ee = np.array([c_soil[0], c_soil[1], 0.45 + 0.27])  # the tip 5 cm deep in the soil
+    q, err = solve_arm_ik(moca, w.q, ee, DRILL_HAND_ROTATION)
+    assert err < 1e-8
+    v = np.zeros(10)
+    v[3:] = [0.05, -0.1, 0.08, 0.1, -0.05, 0.2, 0.1]  # rad/s: the tip moves through the soil
+    w.lock_base(True)
+    w.set_state(q, v)
+    tip = w.site_position("tool_tip")
     jac = np.zeros((3, m.nv))
-    d.qpos[j.qposadr[0] : j.qposadr[0] + 7] = [*(tip + [0, 0, 0.27]), 1, 0, 0, 0]
-    d.qvel[:] = 0.0
-    d.qvel[j.dofadr[0] : j.dofadr[0] + 6] = [*v, 0, 0, 0]
-    mujoco.mj_forward(m, d)
-    w.drag.set_coefficient("soil", WATERED_SOIL)
-    w.drag.apply(m, d)
-    mujoco.mj_jac(m, d, jac, None, tip, m.body("stick").id)
-    assert d.qfrc_applied == pytest.approx(jac.T @ (-WATERED_SOIL * v), abs=1e-9)
+    mujoco.mj_jac(m, d, jac, None, tip, m.body("hand").id)
+    v_tip = jac @ d.qvel
+    assert np.linalg.norm(v_tip) > 0.02
+    acts = [m.actuator(f"drag_tool_tip_{a}").id for a in "xyz"]
+    R_tip = d.site_xmat[m.site("tool_tip").id].reshape(3, 3).copy()
+    for c in (DOCUMENTED["soil"], WATERED_SOIL):
+        w.drag.set_coefficient("soil", c)
+        w.set_state(q, v)
+        w.step()
+        assert w.drag.inside == ["soil"] and w.drag.kv[0] == pytest.approx(c)
+        # MuJoCo's actuator forces (along the tip site's axes), in the world: −c v_tip
+        assert R_tip @ d.actuator_force[acts] == pytest.approx(-c * v_tip, rel=1e-6)
     w.reset()
-    assert not np.any(d.qfrc_applied) and not np.any(w.drag.forces)
+    assert not np.any(w.drag.forces) and w.drag.kv[0] == 0.0
 
 
 def test_moving_the_container_moves_its_walls_and_materials() -> None:
@@ -106,20 +115,24 @@ def test_moving_the_container_moves_its_walls_and_materials() -> None:
     assert np.allclose(w.site_box("drag_seeds")[0], c0 + shift)
     assert np.allclose(w.data.geom_xpos[w.model.geom("wall_xpos").id], wall0 + shift)
     with pytest.raises(KeyError, match="mocap"):
-        w.set_mocap_pose("stick", body0)
+        w.set_mocap_pose("stand", body0)
 
 
 def test_the_obstacle_sits_in_the_seeds_path_under_the_surface() -> None:
     w = SimWorld(scene="materials_obstacle")
     m = w.model
     g = m.geom("wood")
+    radius, half_length = g.size[0], g.size[1]
     c_wood = w.data.geom_xpos[g.id]
-    top = c_wood[2] + g.size[2]
+    axis = w.data.geom_xmat[g.id].reshape(3, 3)[:, 2]
+    assert np.allclose(np.abs(axis), [0, 1, 0])  # a log lying across the stroke (along y)
+    assert c_wood[2] + radius == pytest.approx(0.47)  # top 3 cm under the surface
+    assert c_wood[2] - radius > 0.38  # above the container's bottom
     c, _, h = w.site_box("drag_seeds")
-    assert top == pytest.approx(0.47) and c_wood[2] - g.size[2] == pytest.approx(0.38)
-    assert np.all(np.abs(c_wood[:2] - c[:2]) + g.size[:2] <= h[:2])  # inside material 1
-    stick = m.geom("stick")
-    assert (stick.contype & g.conaffinity) and (g.contype & stick.conaffinity)
+    assert abs(c_wood[1] - c[1]) + half_length <= h[1]  # across material 1's band
+    assert abs(c_wood[0] - c[0]) + radius <= h[0]
+    tool = m.geom("tool")
+    assert (tool.contype & g.conaffinity) and (g.contype & tool.conaffinity)
     assert w.drag is not None and set(w.drag.regions) == set(DOCUMENTED)
 
 

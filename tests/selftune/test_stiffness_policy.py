@@ -128,6 +128,9 @@ def test_vector_policy_tunes_along_the_motion_only() -> None:
     U = np.column_stack([direction, [-0.8, 0.6, 0.0], [0, 0, 1.0]])
     K = U @ np.diag([k_expected, 500.0, 500.0]) @ U.T
     assert np.allclose(out.stiffness[:3, :3], K)
+    Up = pol.frame  # the policy's own U (3.13): first column P̂, same K
+    assert np.allclose(Up[:, 0], direction)
+    assert np.allclose(Up @ np.diag([k_expected, 500.0, 500.0]) @ Up.T, K)
     assert np.allclose(out.stiffness[3:, 3:], 50 * np.eye(3)) and not out.stiffness[:3, 3:].any()
     d = out.damping
     assert np.allclose(d[:3, :3] @ direction, 2 * 0.7 * math.sqrt(k_expected) * direction)
