@@ -18,8 +18,11 @@ Scenario support (issue 4 §6, ``sim/SCENARIOS.md``): scenes ``door`` and ``dril
 declare graspable bodies, for which :func:`build_spec` adds inactive hand welds that
 :meth:`SimWorld.grasp` activates at the current relative pose; joint, geometry and contact
 queries (:meth:`SimWorld.door_angle`, :meth:`SimWorld.min_distance`,
-:meth:`SimWorld.watch_contacts`). Constraint and contact forces are only valid right after
-``mj_step2``, so the grasp force and the contact watches are captured there.
+:meth:`SimWorld.watch_contacts`). Self-tuning experiments (issue 15): scenes ``debris``,
+``materials``, ``materials_obstacle``; viscous regions (:mod:`sim.drag`, ``SimWorld.drag``)
+and a tool mounted on the hand (:func:`mount_hand_tool`). Constraint and contact forces are
+only valid right after ``mj_step2``, so the grasp force and the contact watches are captured
+there.
 """
 
 from __future__ import annotations

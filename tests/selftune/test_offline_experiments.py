@@ -81,11 +81,16 @@ def test_obstacle_self_tuning_keeps_force_low_and_the_lag_small(scene) -> None:
     less than either."""
     c = scene[0]["seeds"]
     runs = {}
+    self_policy = None
     for name in ("stiff", "soft", "self"):
         if name == "self":
             area = ExpectancyField((BoxRegion("seeds", [0.1, 0, 0], [0.5, 0.5, 0.5]),))
-            policy = SelfTuningVectorPolicy(VectorPolicyConfig(regions=area, slope=None))
+            # p = 0.5 (Eq. 3.25's largest): with p = 0.3 the bump lifts k_st past 1430 N/m,
+            # which is the ceiling fault (Fig. 3.18) rather than this comparison
+            cfg = VectorPolicyConfig(regions=area, slope=None, ceiling_p=0.5)
+            policy = SelfTuningVectorPolicy(cfg)
             policy.memory["seeds"] = 1100.0
+            self_policy = policy
         else:
             policy = ConstantPolicy.isotropic(1100.0 if name == "stiff" else 500.0, 50.0)
         tr = obstacle_stroke(policy, c).arrays()
@@ -96,6 +101,7 @@ def test_obstacle_self_tuning_keeps_force_low_and_the_lag_small(scene) -> None:
         runs["soft"],
         runs["self"],
     )
+    assert self_policy is not None and self_policy.fault is None
     assert f_stiff > 1.5 * f_soft
     assert f_self < 1.1 * f_soft
     assert lag_self < 0.6 * lag_soft and lag_self < lag_stiff
