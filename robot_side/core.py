@@ -86,6 +86,10 @@ class RobotConfig:
     grasp_radius: float = 0.05
     """m between the EE site and a graspable body's grip point within which a closing hand
     grasps it."""
+    base_feels_external: bool = True
+    """Feed the external wrench's base torque τ_v^ext = J_mᵀ F_ext into the base admittance
+    (Eq. 2.17) in the whole-body modes. Only the comparison test turns it off: without it a
+    sustained contact force drives the base at F / D_adm for as long as it lasts."""
     # --- safety (robot_side/limits.py, robot_side/safety.py; see robot_side/SAFETY.md) ---
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     """Output limits: joint-limit margin, EE speed per mode, singularity, base speed/accel."""
@@ -159,7 +163,8 @@ class RobotCore:
         self.base_cmd = np.zeros(3)  # base frame (Fx, Fy, Mz)
         self._base_cmd_time = -np.inf
         self.v_base_cmd = np.zeros(3)
-        self.tau_v = np.zeros(3)  # base virtual torque fed to the admittance (base frame)
+        self.tau_v = np.zeros(3)  # base torque fed to the admittance, τ_v^vir + τ_v^ext (base)
+        self.tau_ext = np.zeros(3)  # its external part τ_v^ext (base frame: N, N, N m)
         self._v_world = np.zeros(3)
         self.tick_count = 0
         self.last_output: ControlOutput | None = None
@@ -282,19 +287,43 @@ class RobotCore:
         return out
 
     def _step_admittance(self, yaw: float, out: ControlOutput) -> None:
+        """One step of the base admittance (2.17), M_adm q̈ + D_adm q̇ = τ_v^vir + τ_v^ext.
+
+        Frames and signs: the controller's base block ``out.tau_base`` (world x, y, yaw) and
+        the external part are summed in the world frame, then rotated into the base frame
+        (x forward, y left, yaw about z), where the admittance runs; the operator's direct
+        base command (already base frame) is added there. τ_v^ext = J_mᵀ F_ext: F_ext is the
+        wrench the environment applies to the robot at the EE (world frame, moment about the
+        EE point; the F/T sensor with the hand's weight removed, ``SimWorld.ft_wrench_world``)
+        and J_m the base columns of the world-frame whole-body Jacobian, so a force pulling the
+        hand towards +x pushes the base towards +x, and a lateral force at a lever r ahead of
+        the base turns it by (e_z × r)·F + M_z. Vertical forces (a tool's weight) give no base
+        torque. With the weighted controller the same weighted map that distributes the
+        impedance force distributes F_ext (``WholeBodyImpedance.base_wrench_map``; J_mᵀ when
+        H = I), so the base rests when the arm's force balances the environment's.
+        """
         h = self.dt * self.cfg.admittance_every
         c, s = math.cos(yaw), math.sin(yaw)
         tx = ty = tz = 0.0
+        te = self.tau_ext
+        te[:] = 0.0
         if self.ctrl.mobile:
-            # the base block of the whole-body torque (world x, y, yaw) in the base frame
-            fx, fy = out.tau_base[0], out.tau_base[1]
-            tx, ty, tz = c * fx + s * fy, -s * fx + c * fy, out.tau_base[2]
+            # the base block of the whole-body torque (world x, y, yaw) ...
+            fx, fy, tz = out.tau_base[0], out.tau_base[1], out.tau_base[2]
+            if self.cfg.base_feels_external:
+                # ... plus the external wrench's, τ_v^ext (world x, y, yaw)
+                ew = self.ctrl.base_wrench_map(self.model) @ self.world.ft_wrench_world()
+                fx, fy, tz = fx + ew[0], fy + ew[1], tz + ew[2]
+                te[0], te[1], te[2] = c * ew[0] + s * ew[1], -s * ew[0] + c * ew[1], ew[2]
+            # in the base frame
+            tx, ty = c * fx + s * fy, -s * fx + c * fy
         if self.time - self._base_cmd_time <= self.cfg.command_timeout:
             tx += self.base_cmd[0]
             ty += self.base_cmd[1]
             tz += self.base_cmd[2]
         if self.cfg.base_locked:
             tx = ty = tz = 0.0
+            te[:] = 0.0
         self.tau_v[0], self.tau_v[1], self.tau_v[2] = tx, ty, tz
         self.v_base_cmd = self.admittance.step(self.tau_v, h).copy()
         # safety hook: base speed/acceleration limits; in hold a ramp to 0 at a_max

@@ -56,18 +56,6 @@ L = 0.224 m ahead of the grasp, so a rotational stiffness k_r gives the tip a z 
 k_r / L^2 in series with K_z: 100 N m/rad gives 2000 N/m, enough for K_z to dominate
 (200 N/m -> 182 N/m at the tip; 1500 N/m -> 857 N/m); 50 N m/rad (1000 N/m) would mask
 a stiff K_z."""
-K_NULL = 100.0
-"""Null-space posture stiffness (N m/rad per arm joint) used by the scenarios.
-
-The controller's default (10) is too weak here: with an admittance base (no position
-stiffness), a sustained interaction force F drives the base at F / D_adm (44 N of hinge
-friction: 0.42 m/s) and only the posture task, projected into the null space, ties the base
-to the arm. With 10 N m/rad the base outruns the hand, the arm stretches to its workspace
-boundary about 3.5 s into the pull, joints 2 and 6 saturate and the grasp goes unstable
-(measured: sim/SCENARIOS.md). With 100 N m/rad the runs are stable (directional door: the
-base moves back 0.53 m while the hand moves 0.34 m).
-"""
-
 DOOR_STIFFNESS: dict[str, tuple[float, float, float]] = {
     "directional": (1500.0, 200.0, 200.0),
     "stiff": (1500.0, 1500.0, 1500.0),
@@ -189,13 +177,19 @@ def _place_arm(core: RobotCore, p: F, R: F, seeds: list[F]) -> F:
     return q
 
 
-def _core(scene: str, whole_body: bool, k_null: float) -> RobotCore:
+def _core(
+    scene: str, whole_body: bool, k_null: float | None = None, external: bool = True
+) -> RobotCore:
+    """The robot for a scenario: the controller's defaults (``k_null`` None: its default
+    null-space stiffness), the base locked unless ``whole_body``; ``external``: the base
+    admittance feels F_ext (τ_v^ext of Eq. 2.17; off only for the comparison test)."""
     # the scenario grasps explicitly once the hand has settled (grasp_closure=None)
     cfg = RobotConfig(
         scene=scene,
         base_locked=not whole_body,
-        impedance=ImpedanceConfig(k_null=k_null),
+        impedance=ImpedanceConfig() if k_null is None else ImpedanceConfig(k_null=k_null),
         grasp_closure=None,
+        base_feels_external=external,
     )
     return RobotCore(cfg)
 
@@ -255,7 +249,8 @@ def simulate_door(
     whole_body: bool = True,
     save: str | None = None,
     *,
-    k_null: float = K_NULL,
+    k_null: float | None = None,
+    external: bool = True,
     pull: float = DOOR_PULL,
     pull_time: float = DOOR_PULL_TIME,
     hold_time: float = DOOR_HOLD_TIME,
@@ -264,7 +259,7 @@ def simulate_door(
     if stiffness not in DOOR_STIFFNESS:
         raise ValueError(f"stiffness must be one of {sorted(DOOR_STIFFNESS)}")
     wall0 = time.perf_counter()
-    core = _core("door", whole_body, k_null)
+    core = _core("door", whole_body, k_null, external)
     w = core.world
     handle = w.site_position("door_handle")
     R = door_hand_rotation()
@@ -348,7 +343,8 @@ def simulate_door(
         "stiffness": stiffness,
         "k_diag_N_per_m": list(DOOR_STIFFNESS[stiffness]),
         "whole_body": whole_body,
-        "k_null": k_null,
+        "k_null": core.ctrl.cfg.k_null,
+        "base_feels_external": external,
         "angle_max_deg": float(ang.max()),
         "angle_final_deg": float(ang[-1]),
         "fx_peak_N": float(np.abs(wr[:, 0]).max()),
@@ -412,7 +408,8 @@ def simulate_drill(
     whole_body: bool = False,
     save: str | None = None,
     *,
-    k_null: float = K_NULL,
+    k_null: float | None = None,
+    external: bool = True,
     penetration: float = DRILL_PENETRATION,
     scene: str = "drill",
 ) -> ScenarioRun:
@@ -424,7 +421,7 @@ def simulate_drill(
     if stiffness not in DRILL_STIFFNESS:
         raise ValueError(f"stiffness must be one of {sorted(DRILL_STIFFNESS)}")
     wall0 = time.perf_counter()
-    core = _core(scene, whole_body, k_null)
+    core = _core(scene, whole_body, k_null, external)
     w = core.world
     grasp_point = w.site_position("drill_grasp")
     seeds = []
@@ -547,7 +544,8 @@ def simulate_drill(
         "stiffness": stiffness,
         "k_diag_N_per_m": list(k3),
         "whole_body": whole_body,
-        "k_null": k_null,
+        "k_null": core.ctrl.cfg.k_null,
+        "base_feels_external": external,
         "line_offset_z_m": float(tip_free[2] - hole[2]),
         "push_m": push,
         "penetration_m": float(target_end[1] - ee_y_contact),

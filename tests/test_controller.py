@@ -58,7 +58,8 @@ def test_null_space_posture_torque_does_not_move_ee() -> None:
 def test_target_beyond_reach_moves_base_by_the_admittance_of_the_whole_body_torque() -> None:
     """A target 1.5 m ahead (beyond the arm's reach) moves the base; each base velocity
     command is exactly the admittance's (2.17) response to the base block J_mᵀF of the
-    whole-body torque, rotated into the base frame."""
+    whole-body torque, rotated into the base frame, plus the external part τ_v^ext (checked
+    on its own in the next test; here, in free space, only the hand's inertia)."""
     core = RobotCore(RobotConfig(scene="empty"))
     s0 = core.snapshot()
     core.request_mode(Mode.MANIPULATION)
@@ -75,12 +76,54 @@ def test_target_beyond_reach_moves_base_by_the_admittance_of_the_whole_body_torq
             c, s = np.cos(yaw), np.sin(yaw)
             tb = out.tau_base
             tau_v = np.array([c * tb[0] + s * tb[1], -s * tb[0] + c * tb[1], tb[2]])
-            v = replica.step(tau_v, h)
+            v = replica.step(tau_v + core.tau_ext, h)
             max_dev = max(max_dev, float(np.max(np.abs(v - core.v_base_cmd))))
     s1 = core.snapshot()
     assert max_dev < 1e-12
     assert s1.base_pose[0] - s0.base_pose[0] > 0.5
     assert np.linalg.norm(s1.ee_pos - (s0.ee_pos + [1.5, 0, 0])) < 0.05
+
+
+def _push_at_ee(external: bool, seconds: float) -> tuple[RobotCore, list[float], list[float]]:
+    """Idle (whole-body) robot in the empty scene, a constant 30 N (+x), 10 N (+y), 2 N m
+    (about z) wrench applied at the EE from t = 0. Returns the core, the largest deviation
+    (N, N m) of τ_v^ext from R_zᵀ J_mᵀ F_applied at each admittance tick after 0.5 s, and the
+    base speed (m/s) at every tick."""
+    core = RobotCore(RobotConfig(scene="empty", base_feels_external=external))
+    f, m = np.array([30.0, 10.0, 0.0]), np.array([0.0, 0.0, 2.0])
+    core.world.apply_ee_wrench(f, m)
+    dev, speed = [], []
+    for k in range(int(seconds * 1000)):
+        yaw = core.world.q[2]
+        core.tick()
+        if k % core.cfg.admittance_every == 0 and core.time > 0.5:
+            c, s = np.cos(yaw), np.sin(yaw)
+            Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+            expected = Rt @ core.model.J[:, :3].T @ np.concatenate([f, m])
+            dev.append(float(np.max(np.abs(core.tau_ext - expected))))
+        speed.append(float(np.linalg.norm(core.world.v[:2])))
+    return core, dev, speed
+
+
+def test_base_feels_the_external_wrench_at_the_ee() -> None:
+    """τ_v^ext = J_mᵀ F_ext (Eq. 2.17): a wrench pushed on the hand reaches the base
+    admittance through the base columns of the world-frame Jacobian, rotated into the base
+    frame (within 0.5 N: the F/T reading is quasi-static, the hand's inertia is not removed).
+
+    Physically: the arm's impedance balances the push (F_imp → −F_ext), so the base torque
+    J_mᵀ(F_imp + F_ext) vanishes: the base yields a little in the direction of the push (x
+    forward, yaw by the push's moment about the base) and comes to rest. Without τ_v^ext the
+    base sees only J_mᵀF_imp, which points against the push: it backs away and turns against
+    the applied moment (measured: 0.13 m back, −0.55 rad after 6 s, still moving)."""
+    core, dev, speed = _push_at_ee(True, 4.0)
+    q = core.world.q
+    assert max(dev) < 0.5, max(dev)
+    assert max(speed[-300:]) < 3e-3, max(speed[-300:])  # (nearly) at rest, and slowing
+    assert max(speed[-300:]) < 0.5 * max(speed[1000:1300])
+    assert 0.0 < q[0] < 0.1 and 0.0 < q[2] < 0.1, q[:3]  # yields along the push
+    core_off, _, _ = _push_at_ee(False, 4.0)
+    q_off = core_off.world.q
+    assert q_off[0] < -0.05 and q_off[2] < -0.3, q_off[:3]  # against the push
 
 
 def test_base_admittance_steady_state_and_time_constant() -> None:

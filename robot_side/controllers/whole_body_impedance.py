@@ -346,6 +346,13 @@ class WholeBodyImpedance:
             tau_arm=out, tau_base=self._tau[:3].copy(), wrench=self._F.copy(), saturated=sat
         )
 
+    def base_wrench_map(self, model: ModelView) -> F:
+        """(3x6) The map from a wrench at the EE (world frame, moment about the EE) to the
+        base's virtual torque (world x, y, yaw) that this controller uses: J_mᵀ, the base
+        columns of the world-frame Jacobian (Eq. 2.24). The robot core applies it to the
+        measured F_ext for τ_v^ext of Eq. 2.17."""
+        return model.J[:, :3].T
+
     @property
     def damping(self) -> F:
         """The Cartesian damping D (6x6, world) in use."""

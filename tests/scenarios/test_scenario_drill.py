@@ -110,12 +110,19 @@ def test_whole_body_drilling_keeps_z_force_below_10N(soft_whole_body: ScenarioRu
     assert not s["drill_base_contact"]
 
 
-@pytest.mark.xfail(
-    reason="whole-body: the 45 N push at 0.6 m ahead of the base yaws the base (about 0.5 rad; "
-    "yaw admittance D = 20.8 N m s/rad), joint 5 saturates at 12 N m and F_y overshoots the "
-    "commanded 45 N by about 21 % (measured 54.5 N); arm-only it is within 0.5 %",
-    strict=False,
-)
 def test_whole_body_y_force_reaches_the_commanded_push(soft_whole_body: ScenarioRun) -> None:
+    """With τ_v^ext in the base admittance (Eq. 2.17) the base feels the wall's reaction, so
+    the push does not drive it on: F_y is the commanded push within 2 %, as arm-only."""
     s = soft_whole_body.summary
     assert -s["contact_y_hold_mean_N"] == pytest.approx(s["commanded_push_N"], rel=0.02)
+    assert s["base_yaw_max_abs_rad"] < 0.1, s
+    assert s["torque_saturated_fraction"] < 0.05, s
+
+
+def test_without_the_external_base_torque_the_push_yaws_the_base() -> None:
+    """The comparison (the switch exists for it): without τ_v^ext the base admittance sees
+    only the controller's own push (J_mᵀ F_imp), 45 N about 0.6 m ahead of the base, which
+    yaws the base; the arm then saturates and F_y overshoots the command."""
+    s = simulate_drill("soft", whole_body=True, external=False).summary
+    assert s["base_yaw_max_abs_rad"] > 0.3, s
+    assert -s["contact_y_hold_mean_N"] > 1.1 * s["commanded_push_N"], s
