@@ -151,6 +151,10 @@ class _TrackingStats:
             ),
             "active_mode": self.last_active.mode.value if self.last_active is not None else None,
             "stiffness_clipped": core.ctrl.clipped_count,
+            "priority": {
+                "preset": core.ctrl.priority,
+                "eta": [round(float(x), 6) for x in core.ctrl.eta],
+            },
             "rt_priority_error": node.rt_priority_error,
             "grasps": [[round(t, 3), body] for t, body in core.grasp_events],
             **(

@@ -182,6 +182,32 @@ class HandleCommand:
     stamp: float = 0.0
 
 
+PRIORITY_PRESETS: dict[str, tuple[float, float, float, float]] = {
+    "balanced": (1.0, 1.0, 1.0, 1.0),
+    "arm": (10.0**0.5, 10.0**0.5, 10.0**0.5, 1.0),
+    "base": (1.0, 1.0, 1.0, 10.0**0.5),
+    "pallet_jack": (1.0, 1.0, 20.0**0.5, 1.0),
+}
+"""Named arm/base priorities: (η_Bx, η_By, η_Byaw, η_A) of H (thesis Eqs. A.10, 3.53).
+``balanced``: H = I, the plain whole-body controller. ``arm``: the base is heavy (η_B = √10,
+10× the weight on its torques): the arm moves, the base follows slowly. ``base``: the arm is
+heavy (η_A = √10): the base does more of the motion. ``pallet_jack``: the thesis' set for
+the pallet jack (§3.3.4), η_A = η_Bx = η_By = 1, η_Byaw = √20: base yaw discouraged."""
+PRIORITY_BOUNDS: tuple[float, float] = (0.1, 10.0)
+"""Range of an explicit weight η (dimensionless): W weighs torques by η², so this spans a
+factor 10⁴ between joint groups, beyond which the weighted problem is numerically one-sided."""
+
+
+@dataclass(frozen=True, slots=True)
+class PriorityCommand:
+    """Arm/base priority (an event): weights (4,) = (η_Bx, η_By, η_Byaw, η_A), each > 0, and
+    the preset's name (``custom`` for explicit weights)."""
+
+    weights: FloatArray
+    preset: str = "custom"
+    stamp: float = 0.0
+
+
 Command = (
     PoseCommand
     | TwistCommand
@@ -192,6 +218,7 @@ Command = (
     | IntentCommand
     | GestureCommand
     | HandleCommand
+    | PriorityCommand
 )
 
 

@@ -90,6 +90,7 @@ class _T:
             "Stiffness": "hitl_msgs/msg/Stiffness",
             "Mode": "hitl_msgs/msg/Mode",
             "HandCommand": "hitl_msgs/msg/HandCommand",
+            "Priority": "hitl_msgs/msg/Priority",
             "ClockAck": "hitl_msgs/msg/ClockAck",
             "RobotStatus": "hitl_msgs/msg/RobotStatus",
             "CenterOfPressure": "hitl_msgs/msg/CenterOfPressure",
@@ -202,6 +203,19 @@ def gesture(t: float, pose: str, confidence: float) -> Any:
 
 def handle_clamp(t: float, clamped: bool) -> Any:
     return T.HandleClamp(header=header(t, ""), clamped=bool(clamped))
+
+
+def priority(t: float, preset: str, eta: np.ndarray) -> Any:
+    """hitl_msgs/Priority: a preset name ("" for explicit) and (η_Bx, η_By, η_Byaw, η_A)."""
+    e = [float(x) for x in eta]
+    return T.Priority(
+        header=header(t, ""),
+        preset=preset,
+        eta_base_x=e[0],
+        eta_base_y=e[1],
+        eta_base_yaw=e[2],
+        eta_arm=e[3],
+    )
 
 
 def clock(t: float) -> Any:

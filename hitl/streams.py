@@ -120,6 +120,17 @@ STREAMS: tuple[Stream, ...] = (
         command=c.HandleCommand,
     ),
     Stream(
+        "priority",
+        "cmd",
+        "hitl_msgs/msg/Priority",
+        "event",
+        "-",
+        "η in [0.1, 10]",
+        event=True,
+        doc="arm/base priority: preset arm, base, balanced, pallet_jack or weights η (A.10, 3.53)",
+        command=c.PriorityCommand,
+    ),
+    Stream(
         "ack",
         "cmd",
         "hitl_msgs/msg/ClockAck",

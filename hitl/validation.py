@@ -20,6 +20,8 @@ from hitl.commands import (
     GESTURE_POSES,
     INTENT_VALUES,
     KEYWORD_RE,
+    PRIORITY_BOUNDS,
+    PRIORITY_PRESETS,
     TARGET_RE,
     BaseWrenchCommand,
     Command,
@@ -31,6 +33,7 @@ from hitl.commands import (
     Mode,
     ModeCommand,
     PoseCommand,
+    PriorityCommand,
     RejectionCounter,
     StiffnessCommand,
     TwistCommand,
@@ -323,6 +326,22 @@ def _handle(msg: Any, lim: IntakeLimits) -> HandleCommand:
     return HandleCommand(bool(msg.clamped), m.time_to_stamp(msg.header.stamp))
 
 
+def _priority(msg: Any, lim: IntakeLimits) -> PriorityCommand:
+    eta = np.array([msg.eta_base_x, msg.eta_base_y, msg.eta_base_yaw, msg.eta_arm], float)
+    _finite(eta)
+    name = str(msg.preset)
+    if name:
+        if name not in PRIORITY_PRESETS:
+            raise Rejected("unknown_preset", f"{name!r} (one of {', '.join(PRIORITY_PRESETS)})")
+        return PriorityCommand(
+            np.array(PRIORITY_PRESETS[name]), name, m.time_to_stamp(msg.header.stamp)
+        )
+    lo, hi = PRIORITY_BOUNDS
+    if np.any(eta < lo) or np.any(eta > hi):
+        raise Rejected("out_of_bounds", f"priority weights {eta.tolist()} outside [{lo}, {hi}]")
+    return PriorityCommand(eta, "custom", m.time_to_stamp(msg.header.stamp))
+
+
 _PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
     "pose": ("geometry_msgs/msg/PoseStamped", _pose),
     "twist": ("geometry_msgs/msg/TwistStamped", _twist),
@@ -333,6 +352,7 @@ _PARSERS: dict[str, tuple[str, Callable[[Any, IntakeLimits], Command]]] = {
     "intent": ("hitl_msgs/msg/Intent", _intent),
     "gesture": ("hitl_msgs/msg/Gesture", _gesture),
     "handle": ("hitl_msgs/msg/HandleClamp", _handle),
+    "priority": ("hitl_msgs/msg/Priority", _priority),
 }
 
 
@@ -352,6 +372,7 @@ def warm_codecs() -> None:
         IntentCommand(IntentKind.HEARTBEAT),
         GestureCommand("rest"),
         HandleCommand(False),
+        PriorityCommand(np.ones(4), "balanced"),
     )
     intake = CommandIntake()
     for cmd in samples:
@@ -396,4 +417,7 @@ def encode_command(command: Command) -> tuple[str, Any]:
         return "gesture", m.gesture(command.stamp, command.pose, command.confidence)
     if isinstance(command, HandleCommand):
         return "handle", m.handle_clamp(command.stamp, command.clamped)
+    if isinstance(command, PriorityCommand):
+        name = command.preset if command.preset in PRIORITY_PRESETS else ""
+        return "priority", m.priority(command.stamp, name, command.weights)
     raise TypeError(f"not a command: {command!r}")

@@ -21,6 +21,7 @@ from hitl.commands import (
     Mode,
     ModeCommand,
     PoseCommand,
+    PriorityCommand,
     StiffnessCommand,
     TwistCommand,
 )
@@ -127,6 +128,12 @@ class RobotSnapshot:
     wrench: F  # F_ext (6,) world, at the EE
     k_commanded: F
     k_rendered: F
+    eta: F = field(default_factory=lambda: np.ones(4))
+    """(η_Bx, η_By, η_Byaw, η_A) of the weighted controller now (A.10, 3.53)."""
+    priority: str = "balanced"
+    """The priority last set: a preset's name or ``custom``."""
+    tau_ext: F = field(default_factory=lambda: np.zeros(3))
+    """τ_v^ext of the last admittance step (base frame: N, N, N m)."""
 
 
 class RobotCore:
@@ -232,6 +239,8 @@ class RobotCore:
         elif isinstance(command, HandCommand):
             self.world.set_hand(command.closure)
             self._grasp_from_hand(command.closure)
+        elif isinstance(command, PriorityCommand):
+            self.ctrl.set_priority(command.weights, command.preset)
 
     def _grasp_from_hand(self, closure: float) -> None:
         """Grasp on closing, release on opening (see ``RobotConfig.grasp_closure``); every
@@ -299,7 +308,7 @@ class RobotCore:
         hand towards +x pushes the base towards +x, and a lateral force at a lever r ahead of
         the base turns it by (e_z × r)·F + M_z. Vertical forces (a tool's weight) give no base
         torque. With the weighted controller the same weighted map that distributes the
-        impedance force distributes F_ext (``WholeBodyImpedance.base_wrench_map``; J_mᵀ when
+        impedance force scales F_ext (``WholeBodyImpedance.base_wrench_map``; J_mᵀ when
         H = I), so the base rests when the arm's force balances the environment's.
         """
         h = self.dt * self.cfg.admittance_every
@@ -312,7 +321,7 @@ class RobotCore:
             fx, fy, tz = out.tau_base[0], out.tau_base[1], out.tau_base[2]
             if self.cfg.base_feels_external:
                 # ... plus the external wrench's, τ_v^ext (world x, y, yaw)
-                ew = self.ctrl.base_wrench_map(self.model) @ self.world.ft_wrench_world()
+                ew = self.ctrl.base_wrench_map @ self.world.ft_wrench_world()
                 fx, fy, tz = fx + ew[0], fy + ew[1], tz + ew[2]
                 te[0], te[1], te[2] = c * ew[0] + s * ew[1], -s * ew[0] + c * ew[1], ew[2]
             # in the base frame
@@ -422,6 +431,9 @@ class RobotCore:
             wrench=w.ft_wrench_world(),
             k_commanded=np.array(self.k_commanded),
             k_rendered=self.ctrl.stiffness.current.copy(),
+            eta=self.ctrl.eta.copy(),
+            priority=self.ctrl.priority,
+            tau_ext=self.tau_ext.copy(),
         )
 
 

@@ -52,7 +52,7 @@ from robot_side.model import JOINT_NAMES
 from robot_side.safety import SafetyConfig, SafetySupervisor
 
 SETPOINT_STREAMS = ("pose", "twist", "stiffness", "base_wrench", "hand")
-EVENT_STREAMS = ("mode",)
+EVENT_STREAMS = ("mode", "priority")
 
 
 @dataclass(kw_only=True)

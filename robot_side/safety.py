@@ -51,6 +51,7 @@ from hitl.commands import (
     Mode,
     ModeCommand,
     PoseCommand,
+    PriorityCommand,
     StiffnessCommand,
     TwistCommand,
 )
@@ -68,6 +69,7 @@ _STREAM_OF: dict[type, str] = {
     BaseWrenchCommand: "base_wrench",
     HandCommand: "hand",
     ModeCommand: "mode",
+    PriorityCommand: "priority",
 }
 
 
@@ -178,8 +180,10 @@ class SafetySupervisor:
             core.apply(command)
             return True
         # holding: count fresh commands toward re-engagement, keep the latest of each stream
-        if stream == "hand":
-            core.apply(command)  # the hand keeps following; it moves nothing else
+        if stream in ("hand", "priority"):
+            # the hand keeps following (it moves nothing else); a priority is a setting that
+            # takes effect in the whole-body modes, kept through the hold
+            core.apply(command)
             return True
         if source in self._lost:
             return False  # from a session that is gone (in flight when it closed)

@@ -5,10 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hitl.commands import BaseWrenchCommand, Mode, PoseCommand
+from hitl.commands import (
+    PRIORITY_PRESETS,
+    BaseWrenchCommand,
+    Mode,
+    PoseCommand,
+    PriorityCommand,
+)
 from robot_side.controllers.base_admittance import AdmittanceParams, BaseAdmittance
 from robot_side.controllers.stiffness import StiffnessBounds, clip_stiffness
-from robot_side.controllers.whole_body_impedance import ImpedanceConfig, WholeBodyImpedance
+from robot_side.controllers.whole_body_impedance import (
+    PANDA_TAU_RATE_MAX,
+    ImpedanceConfig,
+    WholeBodyImpedance,
+)
 from robot_side.core import RobotConfig, RobotCore, rot_to_quat
 from robot_side.probe import probe_stiffness
 
@@ -124,6 +134,41 @@ def test_base_feels_the_external_wrench_at_the_ee() -> None:
     core_off, _, _ = _push_at_ee(False, 4.0)
     q_off = core_off.world.q
     assert q_off[0] < -0.05 and q_off[2] < -0.3, q_off[:3]  # against the push
+
+
+def _priority_switch(transition: float) -> tuple[float, float, int, np.ndarray]:
+    """Manipulation mode, a steady 40 N lateral push held by the arm; then the priority goes
+    from ``balanced`` to ``pallet_jack``. Returns the largest per-tick change of the arm torque
+    before saturation (N m), of the base's virtual torque (N, N m), the saturated ticks, and
+    the weights at the end."""
+    cfg = RobotConfig(scene="empty", impedance=ImpedanceConfig(priority_transition=transition))
+    core = RobotCore(cfg)
+    core.request_mode(Mode.MANIPULATION)
+    core.world.apply_ee_wrench(np.array([0.0, 40.0, 0.0]))
+    core.run(3.0)
+    prev, prev_b = core.ctrl.tau_raw.copy(), core.ctrl.tau_base_raw.copy()
+    core.apply(PriorityCommand(np.array(PRIORITY_PRESETS["pallet_jack"]), "pallet_jack"))
+    step = step_b = 0.0
+    saturated = 0
+    for _ in range(1000):
+        saturated += core.tick().saturated
+        step = max(step, float(np.abs(core.ctrl.tau_raw - prev).max()))
+        step_b = max(step_b, float(np.abs(core.ctrl.tau_base_raw - prev_b).max()))
+        prev[:], prev_b[:] = core.ctrl.tau_raw, core.ctrl.tau_base_raw
+    return step, step_b, saturated, core.ctrl.eta.copy()
+
+
+def test_priority_switch_is_smooth() -> None:
+    """Switching the priority (A.10/3.53) moves the weights over ``priority_transition``
+    (0.5 s): no arm torque step before saturation exceeds the rate limit (1000 N m/s x 1 ms)
+    and nothing saturates. Switching within one tick would step the torques past it."""
+    step, step_b, saturated, eta = _priority_switch(0.5)
+    np.testing.assert_allclose(eta, PRIORITY_PRESETS["pallet_jack"])
+    assert step <= PANDA_TAU_RATE_MAX * 1e-3, step
+    assert saturated == 0
+    step_fast, step_b_fast, _, _ = _priority_switch(1e-3)
+    assert step_fast > PANDA_TAU_RATE_MAX * 1e-3, step_fast
+    assert step_b < 0.05 * step_b_fast, (step_b, step_b_fast)
 
 
 def test_base_admittance_steady_state_and_time_constant() -> None:

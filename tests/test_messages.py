@@ -13,6 +13,7 @@ from hitl.commands import (
     Mode,
     ModeCommand,
     PoseCommand,
+    PriorityCommand,
     StiffnessCommand,
     TwistCommand,
 )
@@ -36,6 +37,8 @@ def _send(intake: CommandIntake, msg_stream: str, msg, seq: int, source: str = "
         BaseWrenchCommand(np.array([30.0, -10.0]), 2.5, 4.0),
         HandCommand(0.75, 5.0),
         ModeCommand(Mode.MANIPULATION, "right arm up", 6.0),
+        PriorityCommand(np.array([1.0, 1.0, 20.0**0.5, 1.0]), "pallet_jack", 7.0),
+        PriorityCommand(np.array([0.5, 2.0, 3.0, 1.5]), "custom", 8.0),
     ],
     ids=lambda c: type(c).__name__,
 )
@@ -81,7 +84,37 @@ BAD = {
     "not_positive_definite": ("stiffness", _k(np.diag([300.0, -1.0, 300.0, 10.0, 10.0, 10.0]))),
     "out_of_bounds": ("hand", m.hand(0.0, 1.5)),
     "unknown_mode": ("mode", m.mode(0.0, "dance")),
+    "unknown_preset": ("priority", m.priority(0.0, "forklift", np.ones(4))),
 }
+# priority weights: finite always, explicit ones in [0.1, 10]
+BAD_PRIORITY = {
+    "nan weight": ("non_finite", m.priority(0.0, "", np.array([1.0, np.nan, 1.0, 1.0]))),
+    "inf with a preset": ("non_finite", m.priority(0.0, "arm", np.array([np.inf, 1, 1, 1]))),
+    "zero weight": ("out_of_bounds", m.priority(0.0, "", np.array([1.0, 1.0, 0.0, 1.0]))),
+    "negative weight": ("out_of_bounds", m.priority(0.0, "", np.array([-1.0, 1.0, 1.0, 1.0]))),
+    "weight above 10": ("out_of_bounds", m.priority(0.0, "", np.array([1.0, 1.0, 11.0, 1.0]))),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_PRIORITY))
+def test_invalid_priorities_are_rejected_with_their_reason(case: str) -> None:
+    reason, msg = BAD_PRIORITY[case]
+    intake = CommandIntake()
+    assert _send(intake, "priority", msg, 1) is None
+    assert intake.rejected.counts == {reason: 1}
+
+
+def test_priority_presets_resolve_to_the_thesis_weights() -> None:
+    """A named preset carries its weights (the message's fields are ignored); ``pallet_jack``
+    is the thesis' η_A = η_Bx = η_By = 1, η_Byaw = √20 (§3.3.4)."""
+    intake = CommandIntake()
+    got = _send(intake, "priority", m.priority(0.0, "pallet_jack", np.zeros(4)), 1)
+    assert isinstance(got, PriorityCommand) and got.preset == "pallet_jack"
+    np.testing.assert_allclose(got.weights, [1.0, 1.0, np.sqrt(20.0), 1.0])
+    got = _send(intake, "priority", m.priority(0.0, "", np.array([0.1, 10.0, 2.0, 1.0])), 2)
+    assert isinstance(got, PriorityCommand) and got.preset == "custom"
+    np.testing.assert_allclose(got.weights, [0.1, 10.0, 2.0, 1.0])
+    assert streams.stream("cmd", "priority").event  # never latest-only: none may be lost
 
 
 @pytest.mark.parametrize("reason", sorted(BAD))

@@ -58,6 +58,7 @@ def test_commands_reach_the_robot_state_reaches_the_operator_bad_input_is_reject
     k_bad = np.diag([300.0, -5.0, 300.0, 20.0, 20.0, 20.0])
     pub_k = bus.publisher("cmd", "stiffness")
     pub_pose = bus.publisher("cmd", "pose")
+    pub_prio = bus.publisher("cmd", "priority", block=True)
     ack = bus.publisher("cmd", "ack", block=True)
     sent = set()
     last_t = -1.0
@@ -78,6 +79,10 @@ def test_commands_reach_the_robot_state_reaches_the_operator_bad_input_is_reject
                         )
                     )
                     sent.add("bad")
+                if t >= 0.2 and "priority" not in sent:  # an event: FIFO, none lost
+                    pub_prio.put(m.priority(t, "pallet_jack", np.zeros(4)))
+                    pub_prio.put(m.priority(t, "forklift", np.ones(4)))
+                    sent.add("priority")
                 if t >= 0.4 and "garbage" not in sent:  # the pose stream is latest-only:
                     pub_pose.put_bytes(b"\x00\x01\x00\x00not a pose")  # one per tick
                     sent.add("garbage")
@@ -91,11 +96,19 @@ def test_commands_reach_the_robot_state_reaches_the_operator_bad_input_is_reject
     assert np.allclose(np.diff(times), 0.01)
     final = statuses[-1]
     rejected = dict(zip(final.reject_reasons, (int(c) for c in final.reject_counts), strict=True))
-    assert rejected == {"not_positive_definite": 1, "non_finite": 1, "decode": 1}
-    assert final.accepted == 1
+    assert rejected == {
+        "not_positive_definite": 1,
+        "non_finite": 1,
+        "decode": 1,
+        "unknown_preset": 1,
+    }
+    assert final.accepted == 2
     np.testing.assert_allclose(np.asarray(kcmds[-1].stiffness).reshape(6, 6), k_good)
     summary = json.loads(out[out.index("{") :])
     assert summary["messages_rejected"] == rejected
+    # the priority event reached the controller, which moved to the pallet-jack weights
+    assert summary["priority"]["preset"] == "pallet_jack"
+    np.testing.assert_allclose(summary["priority"]["eta"], [1.0, 1.0, 20.0**0.5, 1.0], atol=1e-6)
 
 
 def test_demo_two_processes_write_a_valid_rrd(tmp_path):

@@ -105,16 +105,30 @@ def whole_body_torque(
     m_adm: np.ndarray,
     d_adm: np.ndarray,
     lam2: float,
+    weighted: bool,
+    h_inv: np.ndarray,
     out_tau: np.ndarray,
     out_F: np.ndarray,
     out_A: np.ndarray,
+    out_Tb: np.ndarray,
 ) -> None:
-    """τ = g + Jᵀ(Λẍ_d + μẋ_d − KΔx − DΔẋ) + N τ_0 (2.19–2.21) on the decoupled dynamics (2.18).
+    """τ = g + Jᵀ(Λẍ_d + μẋ_d − KΔx − DΔẋ) + N τ_0 (2.19–2.21) on the decoupled dynamics (2.18),
+    or, when ``weighted`` (and mobile), the weighted whole-body inverse dynamics (A.7–A.10).
 
     mobile: J = J_w (6x10), M = blockdiag(M_adm, M_r), C = blockdiag(D_adm, C_r); else J = J_r
-    (6x7), M = M_r. Writes out_tau (10,) = (τ_base (world x, y, yaw) or 0, τ_arm incl. gravity),
-    out_F (6,) the Cartesian wrench F − Λ J M⁻¹ τ_0 that τ applies through Jᵀ (so that
-    τ = g + Jᵀ out_F + τ_0 and the base block is exactly J_mᵀ out_F), out_A (6x6) = J M⁻¹ Jᵀ.
+    (6x7), M = M_r (a scalar arm weight changes nothing there: no weighting). ``h_inv``: the
+    10 inverse weights 1/η of H = diag(η_Bx, η_By, η_Byaw, η_A I₇).
+
+    Unweighted, writes out_tau (10,) = (τ_base (world x, y, yaw) or 0, τ_arm incl. gravity),
+    out_F (6,) the multiplier λ = F − Λ J M⁻¹ τ_0 (τ = g + Jᵀ λ + τ_0, so the base block is
+    exactly J_mᵀ λ), out_A (6x6) = J M⁻¹ Jᵀ and out_Tb (3x6) = J_mᵀ (zeros if not mobile).
+
+    Weighted: P = W⁻¹M⁻¹ = H⁻¹ M H⁻¹ M⁻¹ (W = H M⁻¹ H), which is H⁻² on the decoupled M
+    (its base block is diagonal and the arm's weight one scalar), A_W = J M⁻¹ P Jᵀ = Λ_W⁻¹,
+    Λ_W = (A_W² + λ²I)⁻¹ A_W (damped like Λ), X = (A_W² + λ²I)⁻¹ (A_W A + λ²I) (the
+    regularized Λ_W Λ⁻¹: exactly I when H = I, and → I along a singular direction),
+    λ = X F − Λ_W J M⁻¹ τ_0 and τ = g + P Jᵀ λ + τ_0 (A.7). out_F = λ and out_Tb = the base rows
+    of P Jᵀ (the map of a task-space multiplier to the base's virtual torque).
     """
     Mr_inv = np.linalg.inv(M[3:, 3:].copy())
     n = 10 if mobile else 7
@@ -164,9 +178,44 @@ def whole_body_torque(
         kn = k_null
         dn = 2.0 * math.sqrt(kn * M[3 + i, 3 + i])
         tau0[off + i] = -dn * v[3 + i] - kn * (q[3 + i] - q_null[i])
-    proj = Lam @ (JMinv @ tau0)
-    out_F[:] = F - proj
-    tau = Jm.T @ out_F + tau0
+    if mobile and weighted:
+        # P = W⁻¹M⁻¹ = H⁻¹ M H⁻¹ M⁻¹ = H⁻² on the decoupled M of 2.18 (diagonal base block,
+        # one scalar weight on the arm block): the rows of Jᵀ scaled by 1/η²
+        PJt = np.empty((n, 6))
+        IP = np.empty(n)
+        for i in range(n):
+            h2 = h_inv[i] * h_inv[i]
+            IP[i] = 1.0 - h2
+            for r in range(6):
+                PJt[i, r] = h2 * Jm[r, i]
+        # A − A_W = J M⁻¹ (I − P) Jᵀ, formed directly (exactly 0 at H = I)
+        dA = JMinv @ (IP.reshape(n, 1) * Jm.T)
+        Aws = np.empty((6, 6))
+        dAs = np.empty((6, 6))
+        for i in range(6):
+            for j in range(6):
+                dAs[i, j] = 0.5 * (dA[i, j] + dA[j, i])
+                Aws[i, j] = out_A[i, j] - dAs[i, j]
+        Bw = Aws @ Aws
+        for i in range(6):
+            Bw[i, i] += lam2
+        # X = Bw⁻¹(A_W A + λ²I) = I + Bw⁻¹ A_W (A − A_W)
+        X = np.linalg.solve(Bw, Aws @ dAs)
+        for i in range(6):
+            X[i, i] += 1.0
+        LamW = np.linalg.solve(Bw, Aws)
+        lam = X @ F - LamW @ (JMinv @ tau0)
+        out_F[:] = lam
+        tau = PJt @ lam + tau0
+        out_Tb[:, :] = PJt[:3, :]
+    else:
+        proj = Lam @ (JMinv @ tau0)
+        out_F[:] = F - proj
+        tau = Jm.T @ out_F + tau0
+        if mobile:
+            out_Tb[:, :] = Jm[:, :3].T
+        else:
+            out_Tb[:, :] = 0.0
     if mobile:
         for i in range(3):
             out_tau[i] = tau[i]

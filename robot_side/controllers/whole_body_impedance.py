@@ -20,7 +20,40 @@ Per 1 kHz tick (:meth:`WholeBodyImpedance.compute`):
 * the arm torques saturated in value (87/12 N m) and rate (1000 N m/s).
 
 The base block of τ is the base's virtual torque τ_v^vir of (2.17); the caller feeds it (in the
-base frame) to :class:`~robot_side.controllers.base_admittance.BaseAdmittance`.
+base frame) to :class:`~robot_side.controllers.base_admittance.BaseAdmittance`, together with
+τ_v^ext = :attr:`WholeBodyImpedance.base_wrench_map` F_ext.
+
+Weighted whole-body inverse dynamics (thesis App. A.1, Eqs. A.1–A.11, and 3.53)
+-------------------------------------------------------------------------------
+The priority between the arm and the base is the weight matrix H = diag(η_Bx, η_By, η_Byaw,
+η_A I₇) (3.53; A.10 with η_Bx = η_By = η_Byaw = η_B), set at run time
+(:meth:`WholeBodyImpedance.set_priority`). The torque closest to τ_0 (A.1) in the norm of
+W = Hᵀ M⁻¹ H (A.9) that still renders the operational force F (the bracket of 2.19):
+
+    min_τ ½ (τ − τ_0)ᵀ W (τ − τ_0)   subject to   J M⁻¹ τ = J M⁻¹ Jᵀ F        (A.2, A.4)
+
+(the constraint is A.4, J̄τ = F with J̄ = Λ J M⁻¹ (A.3), multiplied by Λ⁻¹ = J M⁻¹ Jᵀ; this
+form needs no inverse of the 6x10 J). Stationarity of the Lagrangian (A.5–A.6):
+W (τ − τ_0) = M⁻¹ Jᵀ λ, so τ = τ_0 + W⁻¹ M⁻¹ Jᵀ λ. Putting it into the constraint:
+J M⁻¹ W⁻¹ M⁻¹ Jᵀ λ = J M⁻¹ Jᵀ F − J M⁻¹ τ_0, so with
+
+    Λ_W = (J M⁻¹ W⁻¹ M⁻¹ Jᵀ)⁻¹        (A.8 for a non-square J: J⁻ᵀ M W M J⁻¹ when J is square)
+
+λ = Λ_W (Λ⁻¹ F − J M⁻¹ τ_0) and
+
+    τ = W⁻¹ M⁻¹ Jᵀ Λ_W Λ⁻¹ F + (I − W⁻¹ M⁻¹ Jᵀ Λ_W J M⁻¹) τ_0        (A.7)
+
+plus g (and the feed-forward terms inside F), as in 2.19. H = I gives W = M⁻¹, Λ_W = Λ and
+A.7 becomes 2.19–2.21 (A.11). On the decoupled dynamics (2.18) M is blockdiag(M_adm, M_r)
+with M_adm diagonal and the arm has one weight η_A, so P = W⁻¹ M⁻¹ = H⁻¹ M H⁻¹ M⁻¹ = H⁻²:
+each joint's share of the task is divided by η², and Λ_W⁻¹ = J M⁻¹ H⁻² Jᵀ. Equivalently the
+weighted controller distributes the task as a plain one would on a robot whose joints had
+η² times their inertia, and then commands the torque that the real inertia needs.
+
+Numerics: Λ_W is damped like Λ, Λ_W = (A_W² + λ²I)⁻¹ A_W with A_W = Λ_W⁻¹, and Λ_W Λ⁻¹ is
+the regularized X = (A_W² + λ²I)⁻¹ (A_W A + λ²I) = I + (A_W² + λ²I)⁻¹ A_W (A − A_W): X → I along
+a singular direction (where the weighted solution falls back on the plain one), and X = I
+exactly when H = I, so the weighted code path reproduces 2.19 to round-off (tested).
 """
 
 from __future__ import annotations
@@ -100,6 +133,9 @@ class ImpedanceConfig:
       Λ = U diag(s / (s² + λ²)) Uᵀ.
     admittance: the base admittance's M_adm and D_adm (they enter the decoupled dynamics 2.18).
     damping_every: redesign D from Λ and K every N ticks (Λ varies slowly with q).
+    priority_transition: s over which a new priority (the weights η of A.10/3.53) is reached
+      from the current one (log-linear, smoothstep profile), so a switch does not step the
+      torque.
     """
 
     k_default: F = field(default_factory=default_stiffness)
@@ -115,11 +151,19 @@ class ImpedanceConfig:
     tau_rate_max: float = PANDA_TAU_RATE_MAX
     admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
     damping_every: int = 5
+    priority_transition: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0.0 < self.zeta < 10.0:
             raise ValueError("zeta must be in (0, 10)")
-        for name in ("stiffness_tau", "pose_tau", "k_null", "singular_damping", "tau_rate_max"):
+        for name in (
+            "stiffness_tau",
+            "pose_tau",
+            "k_null",
+            "singular_damping",
+            "tau_rate_max",
+            "priority_transition",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
 
@@ -132,7 +176,8 @@ class ControlOutput:
     tau_arm: F
     tau_base: F
     wrench: F
-    """(6,) world: the Cartesian wrench the torque applies through Jᵀ (impedance wrench of 2.19
+    """(6,) world: the task-space multiplier λ of the torque, τ = g + P Jᵀ λ + τ_0. With H = I
+    (P = I) it is the Cartesian wrench the torque applies through Jᵀ (impedance wrench of 2.19
     minus the null-space task's dynamically consistent part), so tau_base = J_mᵀ wrench."""
     saturated: bool
 
@@ -163,6 +208,17 @@ class WholeBodyImpedance:
         self._tau = np.zeros(10)
         self._F = np.zeros(6)
         self._A = np.eye(6)
+        self._Tb = np.zeros((3, 6))
+        self._wmap = np.zeros((3, 6))
+        # priority (A.10, 3.53): weights η = (η_Bx, η_By, η_Byaw, η_A) now, and the transition
+        self.eta = np.ones(4)
+        self._eta_from = np.ones(4)
+        self._eta_to = np.ones(4)
+        self._eta_s = 1.0  # progress of the transition, 0..1
+        self._h_inv = np.ones(10)
+        self._weighted = False
+        self.priority = "balanced"
+        """Name of the priority last set (a preset, or ``custom``)."""
         self._tau_max = np.asarray(c.tau_max, dtype=np.float64)
         self._zero3 = np.zeros(3)
         self._D: F | None = None
@@ -244,6 +300,34 @@ class WholeBodyImpedance:
     def set_null_posture(self, q_arm: F) -> None:
         self.q_null = np.array(q_arm, dtype=np.float64)
 
+    def set_priority(self, eta: F, name: str = "custom") -> None:
+        """New arm/base priority: the weights η = (η_Bx, η_By, η_Byaw, η_A) of
+        H = diag(η_Bx, η_By, η_Byaw, η_A I₇) (Eqs. A.10, 3.53), validated upstream (finite,
+        > 0). A large η discourages that joint group's torques (W = Hᵀ M⁻¹ H weighs them by
+        η²); all ones is the plain controller. The weights move from their current value to
+        ``eta`` over ``priority_transition`` s, log-linearly on a smoothstep profile. A η that
+        is not finite or outside [1e-3, 1e3] is refused (counted in ``rejected_inputs``)."""
+        e = np.array(eta, dtype=np.float64)
+        if e.shape != (4,) or not np.all((e >= _ETA_SANE[0]) & (e <= _ETA_SANE[1])):
+            self.rejected_inputs += 1
+            return
+        self._eta_from = self.eta.copy()
+        self._eta_to = e
+        self._eta_s = 0.0
+        self.priority = name
+
+    def _advance_priority(self, dt: float) -> None:
+        if self._eta_s >= 1.0:
+            return
+        self._eta_s = min(1.0, self._eta_s + dt / self.cfg.priority_transition)
+        s = self._eta_s
+        a = s * s * (3.0 - 2.0 * s)
+        lo, hi = np.log(self._eta_from), np.log(self._eta_to)
+        self.eta = np.exp(lo + a * (hi - lo)) if s < 1.0 else self._eta_to.copy()
+        self._h_inv[:3] = 1.0 / self.eta[:3]
+        self._h_inv[3:] = 1.0 / self.eta[3]
+        self._weighted = bool(np.any(self.eta != 1.0))
+
     # ----------------------------------------------------------------- tick
     def _advance_equilibrium(self, dt: float, v_lin: float, w_ang: float) -> None:
         """Move the equilibrium (p_d, R_d) toward the target: first-order, speed-bounded
@@ -284,6 +368,7 @@ class WholeBodyImpedance:
     def _compute(self, model: ModelView, q: F, v: F, dt: float) -> ControlOutput:
         c = self.cfg
         self.stiffness.update(dt)
+        self._advance_priority(dt)
         v_lin, w_ang = c.max_target_speed
         lim = self.limits
         if lim is not None:
@@ -325,9 +410,12 @@ class WholeBodyImpedance:
                 self._m_adm,
                 self._d_adm,
                 self._lam2,
+                self._weighted,
+                self._h_inv,
                 self._tau,
                 self._F,
                 self._A,
+                self._Tb,
             )
             if first:
                 self._D = _k.damping_from(self._A, self.stiffness.sqrt, self.zeta, self._lam2)
@@ -346,12 +434,31 @@ class WholeBodyImpedance:
             tau_arm=out, tau_base=self._tau[:3].copy(), wrench=self._F.copy(), saturated=sat
         )
 
-    def base_wrench_map(self, model: ModelView) -> F:
+    @property
+    def base_wrench_map(self) -> F:
         """(3x6) The map from a wrench at the EE (world frame, moment about the EE) to the
-        base's virtual torque (world x, y, yaw) that this controller uses: J_mᵀ, the base
-        columns of the world-frame Jacobian (Eq. 2.24). The robot core applies it to the
-        measured F_ext for τ_v^ext of Eq. 2.17."""
-        return model.J[:, :3].T
+        base's virtual torque (world x, y, yaw), as of the last tick: τ_v^ext of Eq. 2.17 is
+        this times the measured F_ext.
+
+        With H = I it is J_mᵀ, the base columns of the world-frame Jacobian (2.24). Weighted,
+        it is η_A² [P Jᵀ]_base (P = W⁻¹M⁻¹; on the decoupled dynamics diag(η_A/η_B)² J_mᵀ):
+        at the arm's static equilibrium the arm's torque η_A⁻² J_rᵀ λ balances J_rᵀ F_ext,
+        so λ = −η_A² F_ext, and the controller's base torque [P Jᵀ λ]_base is then cancelled
+        exactly by this map's τ_v^ext: the base rests when the arm balances the environment,
+        as it does unweighted. Zeros when the base is not part of the task."""
+        np.multiply(self._Tb, self.eta[3] * self.eta[3], out=self._wmap)
+        return self._wmap
+
+    @property
+    def tau_raw(self) -> F:
+        """(7,) N m: the arm torque of the last tick before the torque and rate saturation
+        (after the output limits), a view."""
+        return self._tau[3:]
+
+    @property
+    def tau_base_raw(self) -> F:
+        """(3,) the base block (world x, y, yaw) of the last tick's torque, a view."""
+        return self._tau[:3]
 
     @property
     def damping(self) -> F:
@@ -363,6 +470,8 @@ _SANE = 1e9
 """Bound on goal entries (m, N/m): beyond it a goal is refused, as absurd (NaN fails too)."""
 _SANE_SPEED = 1e3
 """Bound on feed-forward entries (m/s, rad/s)."""
+_ETA_SANE = (1e-3, 1e3)
+"""Bounds on a priority weight η (the bus allows [0.1, 10]); beyond, refused as absurd."""
 
 
 def _is_rot(R: F) -> bool:

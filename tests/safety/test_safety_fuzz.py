@@ -17,11 +17,14 @@ from hypothesis import strategies as st
 
 from hitl import messages as m
 from hitl.commands import (
+    PRIORITY_BOUNDS,
+    PRIORITY_PRESETS,
     BaseWrenchCommand,
     HandCommand,
     Mode,
     ModeCommand,
     PoseCommand,
+    PriorityCommand,
     StiffnessCommand,
     TwistCommand,
 )
@@ -40,7 +43,7 @@ FUZZ = settings(
 )
 NOW = 10.0  # the robot's clock (s) during intake fuzzing
 LIM = IntakeLimits(stale_after=0.1)
-CMD_STREAMS = ("pose", "twist", "stiffness", "base_wrench", "hand", "mode")
+CMD_STREAMS = ("pose", "twist", "stiffness", "base_wrench", "hand", "mode", "priority")
 
 nasty = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
@@ -95,6 +98,15 @@ def _valid(stream: str, cmd: object) -> bool:
         return bool(np.isfinite(cmd.closure) and 0.0 <= cmd.closure <= 1.0)
     if isinstance(cmd, ModeCommand):
         return isinstance(cmd.mode, Mode)
+    if isinstance(cmd, PriorityCommand):
+        w = cmd.weights
+        lo, hi = PRIORITY_BOUNDS
+        named = cmd.preset in PRIORITY_PRESETS and np.array_equal(w, PRIORITY_PRESETS[cmd.preset])
+        return bool(
+            w.shape == (4,)
+            and np.all(np.isfinite(w))
+            and (named or (cmd.preset == "custom" and np.all((w >= lo) & (w <= hi))))
+        )
     return False
 
 
@@ -166,6 +178,9 @@ def messages(draw):
         msg = m.wrench_stamped(t, frame, draw(vec3), draw(vec3))
     elif stream == "hand":
         msg = m.hand(t, draw(nasty))
+    elif stream == "priority":
+        name = draw(st.sampled_from([*PRIORITY_PRESETS, "", "custom", "forklift"]))
+        msg = m.priority(t, name, draw(st.lists(nasty, min_size=4, max_size=4)))
     else:
         msg = m.mode(t, draw(st.sampled_from([*(x.value for x in Mode), "fly", ""])), "fuzz")
     return stream, m.encode(msg)
@@ -205,6 +220,12 @@ def good_commands(draw):
         return BaseWrenchCommand(np.array([draw(st.floats(-999, 999)), 0.0]), 0.0, t)
     if kind == "hand":
         return HandCommand(draw(st.floats(0, 1)), t)
+    if kind == "priority":
+        if draw(st.booleans()):
+            name = draw(st.sampled_from(list(PRIORITY_PRESETS)))
+            return PriorityCommand(np.array(PRIORITY_PRESETS[name]), name, t)
+        w = draw(st.lists(st.floats(*PRIORITY_BOUNDS), min_size=4, max_size=4))
+        return PriorityCommand(np.array(w), "custom", t)
     return ModeCommand(draw(st.sampled_from(list(Mode))), "fuzz", t)
 
 
@@ -319,6 +340,7 @@ def test_base_limiter_output_is_finite_and_bounded(core, v, h, hold):
             st.builds(TwistCommand, vec3, vec3),
             st.builds(BaseWrenchCommand, vec3.map(lambda a: a[:2]), nasty),
             st.builds(ModeCommand, st.sampled_from(list(Mode))),
+            st.builds(PriorityCommand, st.lists(nasty, min_size=4, max_size=4).map(np.array)),
         ),
         min_size=1,
         max_size=5,
