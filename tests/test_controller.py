@@ -94,12 +94,18 @@ def test_target_beyond_reach_moves_base_by_the_admittance_of_the_whole_body_torq
     assert np.linalg.norm(s1.ee_pos - (s0.ee_pos + [1.5, 0, 0])) < 0.05
 
 
-def _push_at_ee(external: bool, seconds: float) -> tuple[RobotCore, list[float], list[float]]:
-    """Idle (whole-body) robot in the empty scene, a constant 30 N (+x), 10 N (+y), 2 N m
-    (about z) wrench applied at the EE from t = 0. Returns the core, the largest deviation
-    (N, N m) of τ_v^ext from R_zᵀ J_mᵀ F_applied at each admittance tick after 0.5 s, and the
-    base speed (m/s) at every tick."""
+def _push_at_ee(
+    external: bool, seconds: float, preset: str = "balanced"
+) -> tuple[RobotCore, list[float], list[float]]:
+    """Idle (whole-body) robot in the empty scene under the priority ``preset``, a constant
+    30 N (+x), 10 N (+y), 2 N m (about z) wrench applied at the EE from t = 0. Returns the
+    core, the largest deviation (N, N m) of τ_v^ext from diag(η_A/η_B)² R_zᵀ J_mᵀ F_applied at
+    each admittance tick after 0.5 s (J_mᵀ F for ``balanced``), and the base speed (m/s) at
+    every tick."""
     core = RobotCore(RobotConfig(scene="empty", base_feels_external=external))
+    eta = np.array(PRIORITY_PRESETS[preset])
+    core.apply(PriorityCommand(eta, preset))
+    scale = (eta[3] / eta[:3]) ** 2
     f, m = np.array([30.0, 10.0, 0.0]), np.array([0.0, 0.0, 2.0])
     core.world.apply_ee_wrench(f, m)
     dev, speed = [], []
@@ -109,7 +115,7 @@ def _push_at_ee(external: bool, seconds: float) -> tuple[RobotCore, list[float],
         if k % core.cfg.admittance_every == 0 and core.time > 0.5:
             c, s = np.cos(yaw), np.sin(yaw)
             Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-            expected = Rt @ core.model.J[:, :3].T @ np.concatenate([f, m])
+            expected = Rt @ (scale * (core.model.J[:, :3].T @ np.concatenate([f, m])))
             dev.append(float(np.max(np.abs(core.tau_ext - expected))))
         speed.append(float(np.linalg.norm(core.world.v[:2])))
     return core, dev, speed
@@ -134,6 +140,19 @@ def test_base_feels_the_external_wrench_at_the_ee() -> None:
     core_off, _, _ = _push_at_ee(False, 4.0)
     q_off = core_off.world.q
     assert q_off[0] < -0.05 and q_off[2] < -0.3, q_off[:3]  # against the push
+
+
+def test_weighted_base_feels_the_external_wrench_as_its_weights_say() -> None:
+    """Weighted (pallet jack, η_Byaw = √20), the external wrench reaches the base scaled like
+    the controller's own base torque, diag(η_A/η_B)² J_mᵀ F_ext: the arm's balance of the push
+    still cancels it, so the base comes to rest; it turns less than unweighted while the arm
+    catches the push (measured 0.014 vs 0.023 rad: the posture task, which the weights do
+    not scale, still turns it)."""
+    core, dev, speed = _push_at_ee(True, 4.0, "pallet_jack")
+    assert max(dev) < 0.5, max(dev)
+    assert max(speed[-300:]) < 3e-3, max(speed[-300:])
+    plain, _, _ = _push_at_ee(True, 4.0)
+    assert 0.0 < core.world.q[2] < 0.75 * plain.world.q[2], (core.world.q[2], plain.world.q[2])
 
 
 def _priority_switch(transition: float) -> tuple[float, float, int, np.ndarray]:
