@@ -10,7 +10,8 @@ The default script is the 20 s demo scenario (times from the first poll):
 * 14–20 s: the stiffness along x goes from soft (200 N/m) to stiff (2000 N/m); y, z 800 N/m.
 
 Targets are relative to the robot's EE pose when the script starts, which the operator sees
-in the robot's feedback (:meth:`observe`).
+in the robot's feedback (:meth:`observe`). With each pose goes the target's twist, the
+analytic derivative of the path (the feed-forward ẋ_d of Eq. 2.19).
 """
 
 from __future__ import annotations
@@ -20,7 +21,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from devices.base import Device, DeviceOutput
-from hitl.commands import BaseWrenchCommand, Mode, ModeCommand, PoseCommand, StiffnessCommand
+from hitl.commands import (
+    BaseWrenchCommand,
+    Mode,
+    ModeCommand,
+    PoseCommand,
+    StiffnessCommand,
+    TwistCommand,
+)
 from hitl.streams import command_types
 
 
@@ -52,10 +60,10 @@ class DemoScript:
 
 
 class ScriptedOperator(Device):
-    """Synthetic source of the spine: publishes pose, base_wrench, stiffness and mode."""
+    """Synthetic source of the spine: publishes pose, twist, base_wrench, stiffness and mode."""
 
     name = "scripted"
-    output_streams = command_types("pose", "base_wrench", "stiffness", "mode")
+    output_streams = command_types("pose", "twist", "base_wrench", "stiffness", "mode")
 
     def __init__(
         self,
@@ -82,13 +90,22 @@ class ScriptedOperator(Device):
 
     def target(self, tau: float) -> tuple[np.ndarray, float]:
         """(EE target position, base path velocity along x) at script time tau (s)."""
+        p, _, v_base = self.target_motion(tau)
+        return p, v_base
+
+    def target_motion(self, tau: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """(EE target position (m), its velocity (m/s), base path velocity along x (m/s)) at
+        script time tau (s), world frame."""
         sc = self.script
         assert self._p0 is not None
         dur = sc.drive_end - sc.drive_start
+        dur_r = sc.reach_end - sc.reach_start
         s_d, v_d = min_jerk((tau - sc.drive_start) / dur)
-        s_r, _ = min_jerk((tau - sc.reach_start) / (sc.reach_end - sc.reach_start))
-        p = self._p0 + np.array([sc.drive * s_d, 0.0, 0.0]) + s_r * np.asarray(sc.reach)
-        return p, sc.drive * v_d / dur
+        s_r, v_r = min_jerk((tau - sc.reach_start) / dur_r)
+        reach = np.asarray(sc.reach)
+        p = self._p0 + np.array([sc.drive * s_d, 0.0, 0.0]) + s_r * reach
+        v = np.array([sc.drive * v_d / dur, 0.0, 0.0]) + (v_r / dur_r) * reach
+        return p, v, sc.drive * v_d / dur
 
     def stiffness(self, tau: float) -> np.ndarray:
         sc = self.script
@@ -106,8 +123,9 @@ class ScriptedOperator(Device):
         if not self._mode_sent:
             out.append(DeviceOutput("mode", ModeCommand(Mode.MANIPULATION, "script start")))
             self._mode_sent = True
-        p, v_base = self.target(tau)
+        p, v, v_base = self.target_motion(tau)
         out.append(DeviceOutput("pose", PoseCommand(p, self._q0.copy())))
+        out.append(DeviceOutput("twist", TwistCommand(v, np.zeros(3))))
         out.append(
             DeviceOutput(
                 "base_wrench", BaseWrenchCommand(np.array([self.script.base_damping * v_base, 0.0]))

@@ -32,7 +32,7 @@ class TeleopOperator(Device):
     """Mocap (+ EMG) + motion planner. ``observe`` receives the robot's EE pose feedback."""
 
     name = "teleop"
-    output_streams = command_types("base_wrench", "mode", "pose", "stiffness")
+    output_streams = command_types("base_wrench", "mode", "pose", "twist", "stiffness")
 
     def __init__(
         self, mocap: Device, emg: Device | None = None, planner: HandMotionPlanner | None = None
@@ -98,6 +98,7 @@ class TeleopOperator(Device):
             hand = getattr(self.mocap, "hand_in_shoulder", None)
             if hand is not None and self.planner.active:
                 out.append(DeviceOutput("pose", self.planner.target(hand, t)))
+                out.append(DeviceOutput("twist", self.planner.twist(t)))
             out.extend(emg_out[-1:])  # the newest stiffness; older ones are superseded
         for k, v in self.mocap.rejected.items():
             self.rejected[f"mocap_{k}"] = v

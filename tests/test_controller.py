@@ -11,6 +11,8 @@ from hitl.commands import (
     Mode,
     PoseCommand,
     PriorityCommand,
+    StiffnessCommand,
+    TwistCommand,
 )
 from robot_side.controllers.base_admittance import AdmittanceParams, BaseAdmittance
 from robot_side.controllers.stiffness import StiffnessBounds, clip_stiffness
@@ -188,6 +190,67 @@ def test_priority_switch_is_smooth() -> None:
     step_fast, step_b_fast, _, _ = _priority_switch(1e-3)
     assert step_fast > PANDA_TAU_RATE_MAX * 1e-3, step_fast
     assert step_b < 0.05 * step_b_fast, (step_b, step_b_fast)
+
+
+def _track_circle(feed_forward: bool, radius: float = 0.15, speed: float = 0.2) -> float:
+    """Manipulation mode (whole-body), K = 1000 N/m: the operator's target runs a horizontal
+    circle at ``speed`` m/s (the angular speed ramped in over 1 s), pose commands at 100 Hz and,
+    with ``feed_forward``, the target's twist with each. Returns the RMS distance (m) between
+    the EE and the reference circle at the tick's time, over 1.5 turns after the ramp."""
+    core = RobotCore(RobotConfig(scene="empty"))
+    core.request_mode(Mode.MANIPULATION)
+    core.apply(StiffnessCommand(np.diag([1000.0] * 3 + [50.0] * 3)))
+    s0 = core.snapshot()
+    centre, quat = s0.ee_pos - np.array([radius, 0.0, 0.0]), rot_to_quat(s0.ee_rot)
+    w = speed / radius
+
+    def phase(t: float) -> tuple[float, float]:
+        return (w * t * t / 2.0, w * t) if t < 1.0 else (w * (t - 0.5), w)
+
+    t_start, t_end = 1.5, 1.5 + 1.5 * 2.0 * np.pi / w
+    errors = []
+    for i in range(int(t_end * 100)):
+        phi, om = phase(i / 100.0)
+        u = np.array([np.cos(phi), np.sin(phi), 0.0])
+        core.apply(PoseCommand(centre + radius * u, quat))
+        if feed_forward:
+            core.apply(TwistCommand(radius * om * np.array([-u[1], u[0], 0.0]), np.zeros(3)))
+        for j in range(10):
+            core.tick()
+            t = i / 100.0 + (j + 1) * 1e-3
+            if t >= t_start:
+                ph, _ = phase(t)
+                ref = centre + radius * np.array([np.cos(ph), np.sin(ph), 0.0])
+                errors.append(float(np.linalg.norm(core.model.ee_pos - ref)))
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
+def test_velocity_feed_forward_halves_the_tracking_error_on_a_moving_target() -> None:
+    """ẋ_d in 2.19 (μ ẋ_d, and D damping ẋ − ẋ_d rather than the absolute EE velocity), and
+    the equilibrium following the target at ẋ_d: on a 0.2 m/s circle the RMS error with the
+    twist is at most half of that without (measured 2.0 mm vs 27.8 mm: without it D·v/K and
+    the equilibrium filter's lag make the EE trail the target)."""
+    rms_ff = _track_circle(True)
+    rms = _track_circle(False)
+    assert rms_ff <= 0.5 * rms, (rms_ff, rms)
+
+
+def test_feed_forward_is_scaled_down_to_the_equilibrium_speed_bound() -> None:
+    """A twist faster than the equilibrium may move (here bounded at 0.05 m/s) is scaled to
+    it: the feed-forward never drives the EE past the limits (EE speed ≤ 0.06 m/s)."""
+    core = RobotCore(RobotConfig(scene="empty"))
+    core.request_mode(Mode.MANIPULATION)
+    core.ctrl.cfg.max_target_speed = (0.05, 2.0)
+    s0 = core.snapshot()
+    quat = rot_to_quat(s0.ee_rot)
+    top = 0.0
+    for i in range(150):
+        core.apply(PoseCommand(s0.ee_pos + np.array([0.0, 0.002 * i, 0.0]), quat))
+        core.apply(TwistCommand(np.array([0.0, 0.2, 0.0]), np.zeros(3)))
+        for _ in range(10):
+            core.tick()
+            top = max(top, float(np.linalg.norm(core.snapshot().ee_twist[:3])))
+    assert 0.03 < top <= 0.06, top
 
 
 def test_base_admittance_steady_state_and_time_constant() -> None:

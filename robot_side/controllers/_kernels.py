@@ -288,16 +288,32 @@ def advance_equilibrium(
     a: float,
     vmax: float,
     wmax: float,
+    ff: np.ndarray,
+    has_ff: bool,
 ) -> None:
     """Move (p_d, R_d) toward (p_t, R_t) in place: a first-order step of gain ``a`` whose
-    length is bounded by vmax (m) and wmax (rad) per tick."""
+    length is bounded by vmax (m) and wmax (rad) per tick.
+
+    With ``has_ff``, ``ff`` (6,) is the feed-forward step ẋ_d dt (m, rad; world): the target
+    moves with it (it is extrapolated between pose commands, p_t += ẋ_d dt, R_t ← exp(ω dt)
+    R_t) and the equilibrium's step adds it, so the equilibrium follows a target moving at
+    ẋ_d without the first-order filter's lag (still within the bounds)."""
+    if has_ff:
+        for i in range(3):
+            p_t[i] += ff[i]
+        Rt = exp3(ff[3:]) @ R_t
+        R_t[:, :] = Rt
     dp = (p_t - p_d) * a
+    if has_ff:
+        dp += ff[:3]
     n = math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2)
     if n > vmax:
         dp *= vmax / n
     for i in range(3):
         p_d[i] += dp[i]
     w = log3(R_t @ R_d.T) * a
+    if has_ff:
+        w += ff[3:]
     n = math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2)
     if n > 1e-15:
         if n > wmax:

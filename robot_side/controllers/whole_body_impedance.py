@@ -197,6 +197,9 @@ class WholeBodyImpedance:
         self.R_target = np.eye(3)
         self.v_d = np.zeros(6)
         self.a_d = np.zeros(6)
+        self._v_eff = np.zeros(6)  # ẋ_d, ẍ_d scaled to the equilibrium's speed bound
+        self._a_eff = np.zeros(6)
+        self._ff_step = np.zeros(6)
         self.q_null = np.array(c.q_null, dtype=np.float64)
         self.tau_prev = np.zeros(7)
         self.mobile = True
@@ -245,6 +248,8 @@ class WholeBodyImpedance:
         self.R_target = self.R_d.copy()
         self.v_d[:] = 0.0
         self.a_d[:] = 0.0
+        self._v_eff[:] = 0.0
+        self._a_eff[:] = 0.0
         self._has_ff = False
         self._tick = 0
         self.tau_prev = (
@@ -269,13 +274,24 @@ class WholeBodyImpedance:
         self.p_d[:] = self.p_target
         self.R_d[:, :] = self.R_target
 
-    def set_velocity_feedforward(self, v_d: F) -> None:
-        """Desired EE twist ẋ_d (world, m/s and rad/s) used in μ ẋ_d and Δẋ (non-finite: 0)."""
-        v_d = np.array(v_d, dtype=np.float64)
-        if v_d.shape != (6,) or not np.all(np.abs(v_d) <= _SANE_SPEED):
+    def set_velocity_feedforward(self, v_d: F, a_d: F | None = None) -> None:
+        """Desired EE twist ẋ_d (world, m/s and rad/s, linear then angular) and optionally
+        acceleration ẍ_d (m/s², rad/s²), used in Λ ẍ_d + μ ẋ_d and Δẋ = ẋ − ẋ_d (2.19).
+
+        The target moves with ẋ_d between pose commands and the equilibrium follows it
+        without the filter's lag (:func:`~robot_side.controllers._kernels.advance_equilibrium`).
+        When the equilibrium's speed is bounded below ‖ẋ_d‖ (the EE speed limit, the
+        singularity slow-down), ẋ_d and ẍ_d are scaled down by the same factor, so the feed-
+        forward never drives the EE past what the limits allow. A non-finite or absurd input
+        is refused: the feed-forward becomes zero (counted in ``rejected_inputs``)."""
+        v = np.array(v_d, dtype=np.float64)
+        a = np.zeros(6) if a_d is None else np.array(a_d, dtype=np.float64)
+        ok = v.shape == (6,) and a.shape == (6,)
+        if not (ok and np.all(np.abs(v) <= _SANE_SPEED) and np.all(np.abs(a) <= _SANE_ACCEL)):
             self.rejected_inputs += 1
-            v_d = np.zeros(6)
-        self.v_d = v_d
+            v, a = np.zeros(6), np.zeros(6)
+        self.v_d = v
+        self.a_d = a
         self._has_ff = bool(np.any(self.v_d != 0.0) or np.any(self.a_d != 0.0))
 
     def set_stiffness(self, k: F) -> bool:
@@ -331,8 +347,15 @@ class WholeBodyImpedance:
     # ----------------------------------------------------------------- tick
     def _advance_equilibrium(self, dt: float, v_lin: float, w_ang: float) -> None:
         """Move the equilibrium (p_d, R_d) toward the target: first-order, speed-bounded
-        (``v_lin`` m/s, ``w_ang`` rad/s)."""
+        (``v_lin`` m/s, ``w_ang`` rad/s), with the feed-forward scaled to those bounds."""
         c = self.cfg
+        if self._has_ff:
+            vl = float(np.linalg.norm(self.v_d[:3]))
+            wl = float(np.linalg.norm(self.v_d[3:]))
+            s = min(1.0, v_lin / vl if vl > 0.0 else 1.0, w_ang / wl if wl > 0.0 else 1.0)
+            np.multiply(self.v_d, s, out=self._v_eff)
+            np.multiply(self.a_d, s, out=self._a_eff)
+            np.multiply(self._v_eff, dt, out=self._ff_step)
         _k.advance_equilibrium(
             self.p_d,
             self.R_d,
@@ -341,6 +364,8 @@ class WholeBodyImpedance:
             min(1.0, dt / c.pose_tau),
             v_lin * dt,
             w_ang * dt,
+            self._ff_step,
+            self._has_ff,
         )
 
     def _held(self) -> ControlOutput:
@@ -400,8 +425,8 @@ class WholeBodyImpedance:
                 v,
                 self.p_d,
                 self.R_d,
-                self.v_d,
-                self.a_d,
+                self._v_eff,
+                self._a_eff,
                 self._has_ff,
                 self.stiffness.current,
                 self._D,
@@ -470,6 +495,8 @@ _SANE = 1e9
 """Bound on goal entries (m, N/m): beyond it a goal is refused, as absurd (NaN fails too)."""
 _SANE_SPEED = 1e3
 """Bound on feed-forward entries (m/s, rad/s)."""
+_SANE_ACCEL = 1e4
+"""Bound on acceleration feed-forward entries (m/s², rad/s²)."""
 _ETA_SANE = (1e-3, 1e3)
 """Bounds on a priority weight η (the bus allows [0.1, 10]); beyond, refused as absurd."""
 

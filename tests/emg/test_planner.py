@@ -57,3 +57,21 @@ def test_restart_records_new_reference() -> None:
         p.target(H0)
     p.start(H0 + 0.3, EE0 + 1.0, Q0)
     np.testing.assert_allclose(p.target(H0 + 0.3).position, EE0 + 1.0)
+
+
+def test_twist_is_the_targets_velocity() -> None:
+    """The feed-forward twist is the target's velocity in the world: a hand moving at a
+    constant 0.1 m/s forward in Σ_S, with the shoulder frame turned 90° (world +y), polled at
+    100 Hz, gives 0.1 m/s along world y once the low-pass (α = dt/(τ + dt) per poll) has
+    settled; a rejected sample holds the target, so its twist is zero."""
+    p = HandMotionPlanner(R_ws=rotation_z(np.pi / 2), scale=2.0)
+    p.start(H0, EE0, Q0)
+    for k in range(40):
+        t = k * 0.01
+        p.target(H0 + np.array([0.05 * t, 0.0, 0.0]), t)
+    tw = p.twist(0.4)
+    decay = (1.0 - 0.01 / (0.05 + 0.01)) ** 39  # 39 velocity updates
+    np.testing.assert_allclose(tw.linear, [0.0, 0.1, 0.0], atol=0.1 * decay + 1e-12)
+    np.testing.assert_array_equal(tw.angular, np.zeros(3))
+    p.target(np.array([np.nan, 0.0, 0.0]), 0.41)
+    np.testing.assert_array_equal(p.twist(0.41).linear, np.zeros(3))
