@@ -15,6 +15,10 @@ and the manipulation-mode motion planner:
 
 The shoulder frame Σ_S (x forward, y left, z up, the operator's heading) is mapped to the world
 by the robot base's yaw at the switch, so "forward" for the operator is the robot's forward.
+The tele-impedance stiffness is expressed in the same frame, continuously: at every poll the
+EMG device's stiffness frame is set to the rotation the planner uses (the base yaw at the
+switch while in manipulation, the current base yaw otherwise), so after a locomotion phase
+that turned the base the stiffness ellipsoid turns with the operator's "forward" too.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from devices.base import Device, DeviceOutput
+from devices.emg.device import EmgDevice
 from devices.emg.planner import HandMotionPlanner
 from devices.emg.stiffness import rotation_z
 from hitl.commands import Mode, ModeCommand
@@ -68,6 +73,11 @@ class TeleopOperator(Device):
     def observe_base(self, x: float, y: float, yaw: float) -> None:
         self._base_yaw = float(yaw)
 
+    def world_frame(self) -> np.ndarray:
+        """world ← Σ_S: the planner's rotation while it runs, else the base's current yaw
+        (the one the planner will take at the next switch)."""
+        return self.planner.R_ws if self.planner.active else rotation_z(self._base_yaw)
+
     def _enter_manipulation(self) -> bool:
         hand = getattr(self.mocap, "hand_in_shoulder", None)
         if hand is None or self._ee is None or not np.all(np.isfinite(hand)):
@@ -93,6 +103,8 @@ class TeleopOperator(Device):
                 out.append(o)
             elif o.stream == "base_wrench" and self.mode is Mode.LOCOMOTION:
                 out.append(o)
+        if isinstance(self.emg, EmgDevice):
+            self.emg.set_world_frame(self.world_frame())
         emg_out = self.emg.poll(t) if self.emg is not None else []
         if self.mode is Mode.MANIPULATION:
             hand = getattr(self.mocap, "hand_in_shoulder", None)

@@ -16,7 +16,7 @@ from devices.emg.device import EmgSynthetic
 from devices.mocap.devices import MocapSynthetic
 from devices.mocap.synthetic import Phase
 from devices.teleop import TeleopOperator
-from hitl.commands import Mode, PoseCommand, StiffnessCommand
+from hitl.commands import BaseWrenchCommand, Mode, PoseCommand, StiffnessCommand
 from robot_side.core import RobotConfig, RobotCore, rot_to_quat
 
 
@@ -158,3 +158,70 @@ def test_operator_rerun_recording_has_the_interface_entities(spawn, endpoint, tm
         "/operator/arm/human_stiffness",
     ):
         assert entity in text, entity
+
+
+def _major_axis_deg(k3: np.ndarray, direction: np.ndarray) -> float:
+    """Angle (deg) between the stiffness ellipsoid's major axis and a world direction."""
+    w, v = np.linalg.eigh(0.5 * (k3 + k3.T))
+    return float(np.degrees(np.arccos(min(1.0, abs(float(v[:, -1] @ direction))))))
+
+
+def test_stiffness_frame_follows_the_base_yaw_door_locomotion_drill() -> None:
+    """The thesis' sequence (Fig. 4.20a then b): manipulation with the co-contracted arm's
+    major stiffness axis along the operator's forward (the door pull), locomotion in which
+    the base turns 90° (left), manipulation again (the drill push). The operator's forward
+    is the robot's forward each time, so the rendered ellipsoid's major axis must be world x
+    in the first phase and world y in the last, within 5° (with the stiffness frame left at
+    the world it would be 90° off)."""
+    from devices.emg.sources import Phase as EmgPhase
+    from devices.emg.sources import SyntheticEmgSource
+
+    script = [
+        Phase(1.5, 0.5, name="stand"),
+        Phase(4.0, 0.8, r_arm=1.4, name="right up: door"),
+        Phase(2.0, 0.8, r_arm=1.4, l_arm=1.4, name="left up too"),
+        Phase(7.0, 0.8, name="both down: locomotion, turn"),
+        Phase(4.0, 0.8, r_arm=1.4, name="right up: drill"),
+    ]
+    emg_script = (
+        EmgPhase(duration=1.0, biceps=0.0, triceps=0.0, label="rest"),
+        EmgPhase(duration=1.0, biceps=1.0, triceps=0.05, label="mvc_biceps"),
+        EmgPhase(duration=1.0, biceps=0.05, triceps=1.0, label="mvc_triceps"),
+        EmgPhase(duration=17.0, biceps=0.6, triceps=0.6, label="cocontraction"),
+    )
+    dev = TeleopOperator(MocapSynthetic(script), EmgSynthetic(SyntheticEmgSource(emg_script)))
+    core = RobotCore(RobotConfig(scene="empty"))
+    dev.connect()
+    turn = (9.0, 13.5)  # s: the operator turns the robot (a direct base yaw torque)
+    axes: dict[str, list[float]] = {"door": [], "drill": []}
+    n_manip = 0
+    for k in range(18500):
+        if k % 10 == 0:
+            s = core.snapshot()
+            dev.observe(s.ee_pos, rot_to_quat(s.ee_rot))
+            dev.observe_base(*s.base_pose)
+            for out in dev.poll(core.time):
+                cmd = out.command
+                if out.stream == "base_wrench" and turn[0] <= core.time <= turn[1]:
+                    err = np.pi / 2 - s.base_pose[2]  # yaw rate 2·err, at most 0.6 rad/s
+                    cmd = BaseWrenchCommand(cmd.force, 20.8 * float(np.clip(2 * err, -0.6, 0.6)))
+                core.apply(cmd)
+            if core.mode is Mode.MANIPULATION and core.time > 2.0:
+                k3 = s.k_rendered[:3, :3]
+                w = np.linalg.eigvalsh(k3)
+                if w[-1] > 1.5 * w[-2]:  # an ellipsoid with a major axis
+                    phase = "door" if core.time < turn[0] else "drill"
+                    axes[phase].append(_major_axis_deg(k3, np.eye(3)[0 if phase == "door" else 1]))
+                    n_manip += 1
+        core.tick()
+    modes = [m.value for _, m, _ in core.mode_events]
+    assert modes == ["locomotion", "manipulation", "locomotion", "manipulation"], modes
+    yaw_at_drill = [t for t, m, _ in core.mode_events if m is Mode.MANIPULATION][-1]
+    assert yaw_at_drill > turn[1]
+    assert abs(core.world.q[2] - np.pi / 2) < 0.05  # the base did turn 90°
+    assert len(axes["door"]) > 100 and len(axes["drill"]) > 100, {
+        k: len(v) for k, v in axes.items()
+    }
+    assert max(axes["door"]) < 5.0 and max(axes["drill"]) < 5.0, {
+        k: max(v) for k, v in axes.items()
+    }

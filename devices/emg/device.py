@@ -88,6 +88,17 @@ class EmgDevice(Device):
         """Reported causal-envelope delay (s)."""
         return self.envelope.delay.total_s
 
+    def set_world_frame(self, R_ws: FloatArray) -> None:
+        """The rotation world ← Σ_S (3x3) the stiffness is expressed in from the next update
+        on (the shaper's R_ws). A composing device (``devices.teleop``) sets it at every poll
+        to the frame its motion planner maps the hand with, so target and stiffness share
+        one frame; the shaper's rate limit smooths a change of frame."""
+        R = np.asarray(R_ws, dtype=float)
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+            self._reject("bad_frame")
+            return
+        self.shaper.R_ws = R.copy()
+
     def _sync_rejections(self) -> None:
         for k, v in self.envelope.stats.counts.items():
             self.rejected[f"emg_{k}"] = v

@@ -23,7 +23,8 @@ a convex blend of two SPD ellipsoids (requires K_ref - K_min PSD), SPD for a_cc 
 Shaping (:class:`StiffnessShaper`), in order:
 
 1. to the world frame: K_w = R_ws K_h R_ws^T, R_ws the rotation world <- shoulder frame
-   (default identity: the operator faces the robot's +x, both frames x forward, y left, z up);
+   (default identity: the operator faces the robot's +x, both frames x forward, y left, z up;
+   the teleop device keeps it equal to its motion planner's frame, the base's yaw);
 2. eigenvalue clipping to [k_min, k_max] (default [10, 3000] N/m): K = V clip(Λ) V^T;
 3. rate limit on the matrix: K_k = K_{k-1} + α (K_clip - K_{k-1}), α = min(1, r dt / ||K_clip -
    K_{k-1}||_F), r = ``max_rate`` N/m/s (default 20000). A convex combination of two SPD
