@@ -194,7 +194,6 @@ def test_stiffness_frame_follows_the_base_yaw_door_locomotion_drill() -> None:
     dev.connect()
     turn = (9.0, 13.5)  # s: the operator turns the robot (a direct base yaw torque)
     axes: dict[str, list[float]] = {"door": [], "drill": []}
-    n_manip = 0
     for k in range(18500):
         if k % 10 == 0:
             s = core.snapshot()
@@ -212,12 +211,11 @@ def test_stiffness_frame_follows_the_base_yaw_door_locomotion_drill() -> None:
                 if w[-1] > 1.5 * w[-2]:  # an ellipsoid with a major axis
                     phase = "door" if core.time < turn[0] else "drill"
                     axes[phase].append(_major_axis_deg(k3, np.eye(3)[0 if phase == "door" else 1]))
-                    n_manip += 1
         core.tick()
     modes = [m.value for _, m, _ in core.mode_events]
     assert modes == ["locomotion", "manipulation", "locomotion", "manipulation"], modes
-    yaw_at_drill = [t for t, m, _ in core.mode_events if m is Mode.MANIPULATION][-1]
-    assert yaw_at_drill > turn[1]
+    drill_start = [t for t, m, _ in core.mode_events if m is Mode.MANIPULATION][-1]
+    assert drill_start > turn[1]
     assert abs(core.world.q[2] - np.pi / 2) < 0.05  # the base did turn 90°
     assert len(axes["door"]) > 100 and len(axes["drill"]) > 100, {
         k: len(v) for k, v in axes.items()
