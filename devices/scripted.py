@@ -29,13 +29,10 @@ from hitl.commands import (
     StiffnessCommand,
     TwistCommand,
 )
+from hitl.profiles import min_jerk
 from hitl.streams import command_types
 
-
-def min_jerk(s: float) -> tuple[float, float]:
-    """Minimum-jerk profile: position and velocity (per unit duration) for s in [0, 1]."""
-    s = min(1.0, max(0.0, s))
-    return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
+__all__ = ["DemoScript", "ScriptedOperator", "min_jerk"]
 
 
 @dataclass(kw_only=True)

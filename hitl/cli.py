@@ -630,7 +630,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     if args.scenario == "door":
         out = scenarios.run_door(args.k, not args.arm_only, save)
     else:
-        out = scenarios.run_drill(args.k, args.whole_body, save)
+        out = scenarios.run_drill(args.k, not args.arm_only, save)
     print(json.dumps(out, indent=2))
     return 0
 
@@ -929,9 +929,9 @@ def build_parser() -> argparse.ArgumentParser:
     sd = ssub.add_parser("door", help="open a closet door (0.5 m pull in 5 s, hold 2 s)")
     sd.add_argument("--k", choices=["directional", "soft", "stiff"], default="directional")
     sd.add_argument("--arm-only", action="store_true", help="lock the base (arm-only control)")
-    sr = ssub.add_parser("drill", help="push a 2 kg drill into a wall along y")
+    sr = ssub.add_parser("drill", help="reach a wall's pilot hole, push a 2 kg drill in 3 times")
     sr.add_argument("--k", choices=["soft", "stiff"], default="soft")
-    sr.add_argument("--whole-body", action="store_true", help="let the base move (admittance)")
+    sr.add_argument("--arm-only", action="store_true", help="lock the base (arm-only control)")
     for q in (sd, sr):
         fb.add_cli_flags(q)
         q.set_defaults(func=cmd_scenario)

@@ -38,7 +38,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from hitl.commands import HandCommand, Mode, PoseCommand, StiffnessCommand
+from hitl.commands import HandCommand, Mode, PoseCommand, StiffnessCommand, TwistCommand
+from hitl.profiles import min_jerk
 from robot_side.controllers.whole_body_impedance import ImpedanceConfig
 from robot_side.core import RobotConfig, RobotCore, rot_to_quat
 from robot_side.model import MocaModel
@@ -78,11 +79,14 @@ DOOR_GEOMETRIC_CONTACT_DEG = math.degrees(math.asin((0.70 - 0.36) / 0.50))
 """Door angle at which the leaf's free edge reaches the front of a base that stays at the
 origin: asin((x_hinge - x_base_front) / width) = 42.8 deg (sim/scenes/door.xml)."""
 
-DRILL_STIFFNESS: dict[str, tuple[float, float, float]] = {
-    "soft": (200.0, 1500.0, 200.0),
-    "stiff": (1500.0, 1500.0, 1500.0),
+DRILL_STIFFNESS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    "soft": ((1500.0, 200.0, 200.0), (200.0, 1500.0, 200.0)),
+    "stiff": ((1500.0, 1500.0, 1500.0), (1500.0, 1500.0, 1500.0)),
 }
-"""Translational stiffness diagonals (N/m) of the drill scenario: high along the push (+y)."""
+"""Translational stiffness diagonals (N/m, world x, y, z) of the drill scenario, (reach,
+pierce): ``soft`` is the thesis' sequence (Fig. 4.20b), high along the motion each time: x
+while the drill is brought in front of the hole, y while it pierces; ``stiff`` is isotropic
+1500 N/m throughout (the contrast)."""
 DRILL_MASS = 2.0
 """Drill mass (kg), as in sim/scenes/drill.xml."""
 DRILL_PENETRATION = 0.03
@@ -90,23 +94,28 @@ DRILL_PENETRATION = 0.03
 stiffness commands is K_y times this."""
 DRILL_LINE_OFFSET = 0.02
 """The commanded line of contact lies this far above the pilot hole's centre (m)."""
+DRILL_REACH_WAIT = 0.5
+"""Time (s) from the grasp to the start of the reach."""
+DRILL_REACH_TIME = 2.5
+"""Duration (s) of the reach along +x from where the drill is grasped to in front of the
+pilot hole (minimum jerk)."""
 DRILL_SETTLE = 2.0
-"""Free-space phase (s) in which the operator aims the drill (two height corrections)."""
+"""Free-space phase (s) in front of the hole in which the operator aims the drill (two height
+corrections)."""
+DRILL_PUSHES = 3
+"""Pushes into the hole (thesis Fig. 4.20b: three)."""
 DRILL_PUSH_TIME = 3.0
-"""Duration of the push (s), minimum-jerk."""
-DRILL_HOLD_TIME = 2.0
-"""Hold against the hole bottom (s); the reported hold values are means over it."""
+"""Duration of each push (s), minimum-jerk."""
+DRILL_HOLD_TIME = 1.5
+"""Hold against the hole bottom after each push (s); the reported hold values are means over
+the last second of every hold."""
+DRILL_RETRACT_TIME = 1.0
+"""Retraction between pushes (s), minimum jerk back to the aiming line."""
 DRILL_HAND_CLOSURE = 0.125
 """Finger closure around the 35 mm-radius motor body."""
 
 
 # ------------------------------------------------------------------------------- helpers
-def min_jerk(s: float) -> float:
-    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1] (clamped)."""
-    s = min(max(s, 0.0), 1.0)
-    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
-
-
 def stiffness_matrix(k3: tuple[float, float, float], rotational: float) -> F:
     """6x6 diagonal stiffness (N/m, N m/rad) from translational diagonals and one rotational."""
     return np.diag([*k3, rotational, rotational, rotational]).astype(np.float64)
@@ -293,7 +302,7 @@ def simulate_door(
     first_contact: tuple[float, float] | None = None
     for k in range(n + 1):
         t = k / COMMAND_RATE_HZ
-        core.apply(PoseCommand(p0 + np.array([-pull * min_jerk(t / pull_time), 0.0, 0.0]), quat))
+        core.apply(PoseCommand(p0 + np.array([-pull * min_jerk(t / pull_time)[0], 0.0, 0.0]), quat))
         for _ in range(ticks):
             saturated += core.tick().saturated
         angle = w.door_angle()
@@ -405,12 +414,13 @@ def run_door(
 # --------------------------------------------------------------------------------- drill
 def simulate_drill(
     stiffness: str = "soft",
-    whole_body: bool = False,
+    whole_body: bool = True,
     save: str | None = None,
     *,
     k_null: float | None = None,
     external: bool = True,
     penetration: float = DRILL_PENETRATION,
+    pushes: int = DRILL_PUSHES,
     scene: str = "drill",
 ) -> ScenarioRun:
     """Run scenario (b) and return its summary and series (see :func:`run_drill`).
@@ -420,6 +430,8 @@ def simulate_drill(
     """
     if stiffness not in DRILL_STIFFNESS:
         raise ValueError(f"stiffness must be one of {sorted(DRILL_STIFFNESS)}")
+    if pushes < 1:
+        raise ValueError("pushes must be >= 1")
     wall0 = time.perf_counter()
     core = _core(scene, whole_body, k_null, external)
     w = core.world
@@ -432,16 +444,18 @@ def simulate_drill(
     _place_arm(core, grasp_point, DRILL_HAND_ROTATION, seeds)
     w.grasp("drill")  # before any step: the free drill would fall
     core.request_mode(Mode.MANIPULATION, "scenario")
-    k3 = DRILL_STIFFNESS[stiffness]
-    core.apply(StiffnessCommand(stiffness_matrix(k3, DRILL_ROTATIONAL_STIFFNESS)))
+    k_reach, k_pierce = DRILL_STIFFNESS[stiffness]
+    core.apply(StiffnessCommand(stiffness_matrix(k_reach, DRILL_ROTATIONAL_STIFFNESS)))
     core.apply(HandCommand(DRILL_HAND_CLOSURE))
     p_grasp = core.snapshot().ee_pos.copy()
     quat = rot_to_quat(DRILL_HAND_ROTATION)
     g = float(-w.model.opt.gravity[2])
-    # the operator aims: the target carries the tool's weight over K_z, so that the drill's
-    # free-space line is the line through the grasp point along +y
-    lift = np.array([0.0, 0.0, DRILL_MASS * g / k3[2]])
-    core.apply(PoseCommand(p_grasp + lift, quat))
+    hole = w.site_position("pilot_hole")
+    hole_bottom_y = hole[1] + 0.025  # sim/scenes/drill.xml: back plate 25 mm behind the mouth
+    # the operator brings the bit in front of the hole along +x, the target carrying the
+    # tool's weight over K_z (both phases have the same K_z)
+    lift = np.array([0.0, 0.0, DRILL_MASS * g / k_reach[2]])
+    reach = np.array([hole[0] - w.site_position("drill_tip")[0], 0.0, 0.0])
 
     drill = w.body_geoms("drill")
     wall = w.body_geoms("wall")
@@ -449,21 +463,20 @@ def simulate_drill(
     drill_wall = w.watch_contacts(drill, wall)
     drill_base = w.watch_contacts(drill, base)
     view = _viz(save, w)
-    hole = w.site_position("pilot_hole")
-    hole_bottom_y = hole[1] + 0.025  # sim/scenes/drill.xml: back plate 25 mm behind the mouth
 
     samples = Samples()
     ticks = int(round(core.cfg.rate_hz / COMMAND_RATE_HZ))
     base0 = core.base_pose()
     saturated = 0
 
-    def sample(phase: int) -> None:
+    def sample(phase: int, push: int) -> None:
         tip = w.site_position("drill_tip")
         fc = drill_wall.force.copy()
         samples.add(
             core,
             {
                 "phase": phase,
+                "push": push,
                 "tip_x": tip[0],
                 "tip_y": tip[1],
                 "tip_z": tip[2],
@@ -491,40 +504,62 @@ def simulate_drill(
                 },
             )
 
-    def step_commands(target: F) -> None:
+    def step_commands(target: F, velocity: F) -> None:
         nonlocal saturated
         core.apply(PoseCommand(target, quat))
+        core.apply(TwistCommand(velocity, np.zeros(3)))
         for _ in range(ticks):
             saturated += core.tick().saturated
 
-    # the operator aims: twice during the settle, the target is corrected by the bit's
-    # height error with respect to the design line (the bit axis through the grasp point)
-    target0 = p_grasp + lift
+    def move(start: F, delta: F, duration: float, phase: int, push: int = 0) -> F:
+        n = int(round(duration * COMMAND_RATE_HZ))
+        for k in range(1, n + 1):
+            a, da = min_jerk(k / n)
+            step_commands(start + a * delta, delta * (da / duration))
+            sample(phase, push)
+        return start + delta
+
+    # phase 0: wait, then reach along +x with K high on x
+    target = p_grasp + lift
+    for _ in range(int(round(DRILL_REACH_WAIT * COMMAND_RATE_HZ))):
+        step_commands(target, np.zeros(3))
+        sample(0, 0)
+    target = move(target, reach, DRILL_REACH_TIME, 0)
+    # phase 1: aim in front of the hole; twice, the target is corrected by the bit's height
+    # error with respect to the design line (the bit axis through the grasp point)
     n_settle = int(round(DRILL_SETTLE * COMMAND_RATE_HZ))
     for k in range(n_settle):
         if k in (n_settle // 2, n_settle * 8 // 10):
-            target0 = target0 + np.array([0.0, 0.0, p_grasp[2] - w.site_position("drill_tip")[2]])
-        step_commands(target0)
-        sample(0)
+            target = target + np.array([0.0, 0.0, p_grasp[2] - w.site_position("drill_tip")[2]])
+        if k == n_settle * 9 // 10:  # pierce: K high on y
+            core.apply(StiffnessCommand(stiffness_matrix(k_pierce, DRILL_ROTATIONAL_STIFFNESS)))
+        step_commands(target, np.zeros(3))
+        sample(1, 0)
     tip_free = w.site_position("drill_tip")
     ee_free = core.snapshot().ee_pos
     tip_offset_y = float(tip_free[1] - ee_free[1])  # bit tip ahead of the EE, along +y
-    # push: the commanded tip goes `penetration` beyond the hole bottom
-    push = float(hole_bottom_y + penetration - tip_free[1])
-    n_push = int(round(DRILL_PUSH_TIME * COMMAND_RATE_HZ))
-    for k in range(1, n_push + 1):
-        step_commands(target0 + np.array([0.0, push * min_jerk(k / n_push), 0.0]))
-        sample(1)
-    target_end = target0 + np.array([0.0, push, 0.0])
-    for _ in range(int(round(DRILL_HOLD_TIME * COMMAND_RATE_HZ))):
-        step_commands(target_end)
-        sample(2)
+    aim = target.copy()
+    # each push: the commanded tip goes `penetration` beyond the hole bottom
+    push = np.array([0.0, float(hole_bottom_y + penetration - tip_free[1]), 0.0])
+    target_end = aim + push
+    for i in range(1, pushes + 1):
+        move(aim, push, DRILL_PUSH_TIME, 2, i)
+        for _ in range(int(round(DRILL_HOLD_TIME * COMMAND_RATE_HZ))):
+            step_commands(target_end, np.zeros(3))
+            sample(3, i)
+        if i < pushes:
+            move(target_end, -push, DRILL_RETRACT_TIME, 4, i)
     if view is not None:
         view.close()
 
+    t = np.asarray(samples.t)
     phase = samples.array("phase")
-    contact_phase = phase >= 1
-    hold = phase == 2
+    push_no = samples.array("push")
+    contact_phase = phase >= 2
+    hold = np.zeros(len(t), dtype=bool)
+    for i in range(1, pushes + 1):
+        in_hold = (phase == 3) & (push_no == i)
+        hold |= in_hold & (t >= t[in_hold].max() - 1.0 + 1e-9)
     wr = np.asarray(samples.wrench)
     f_tool = wr[:, :3] + np.array([0.0, 0.0, DRILL_MASS * g])
     cz = samples.array("contact_z")
@@ -534,33 +569,40 @@ def simulate_drill(
     # the pushing force the stiffness commands: K_y times how far the commanded EE lies
     # beyond the EE position at which the tip touches the hole bottom (from the geometry)
     ee_y_contact = hole_bottom_y - tip_offset_y
-    commanded_push = k3[1] * float(target_end[1] - ee_y_contact)
+    commanded_push = k_pierce[1] * float(target_end[1] - ee_y_contact)
     # z stiffness at the tip: K_z in series with the rotational stiffness seen at lever L
     lever = float(np.linalg.norm(tip_free - ee_free))
-    k_tip_z = 1.0 / (1.0 / k3[2] + lever**2 / DRILL_ROTATIONAL_STIFFNESS)
+    k_tip_z = 1.0 / (1.0 / k_pierce[2] + lever**2 / DRILL_ROTATIONAL_STIFFNESS)
     tip_z_hold = float(np.mean(samples.array("tip_z")[hold]))
+    per_push = [hold & (push_no == i) for i in range(1, pushes + 1)]
     summary: dict[str, Any] = {
         "scenario": "drill",
         "stiffness": stiffness,
-        "k_diag_N_per_m": list(k3),
+        "k_reach_diag_N_per_m": list(k_reach),
+        "k_diag_N_per_m": list(k_pierce),
         "whole_body": whole_body,
         "k_null": core.ctrl.cfg.k_null,
         "base_feels_external": external,
+        "pushes": pushes,
+        "reach_m": float(reach[0]),
+        "reach_tip_x_error_m": float(tip_free[0] - hole[0]),
         "line_offset_z_m": float(tip_free[2] - hole[2]),
-        "push_m": push,
+        "push_m": float(push[1]),
         "penetration_m": float(target_end[1] - ee_y_contact),
         "commanded_push_N": commanded_push,
         "contact_y_hold_mean_N": float(np.mean(cy[hold])),
+        "contact_y_hold_mean_per_push_N": [float(np.mean(cy[m])) for m in per_push],
         "contact_z_peak_abs_N": float(np.abs(cz[contact_phase]).max()),
         "contact_z_hold_mean_N": float(np.mean(cz[hold])),
         "ft_y_hold_mean_N": float(np.mean(wr[hold, 1])),
         "ft_tool_z_peak_abs_N": float(np.abs(f_tool[contact_phase, 2]).max()),
-        "ft_z_free_N": float(np.mean(wr[phase == 0, 2][-20:])),
+        "ft_z_free_N": float(np.mean(wr[phase == 1, 2][-20:])),
         "tip_z_error_hold_m": tip_z_hold - hole[2],
         "tip_lever_m": lever,
         "k_tip_z_N_per_m": k_tip_z,
         "contact_z_hold_spring_model_N": -k_tip_z * float(tip_free[2] - tip_z_hold),
         "tip_y_hold_m": float(np.mean(samples.array("tip_y")[hold])),
+        "tip_y_hold_per_push_m": [float(np.mean(samples.array("tip_y")[m])) for m in per_push],
         "hole_bottom_y_m": hole_bottom_y,
         "ee_y_hold_m": float(np.mean(ee[hold, 1])),
         "base_dy_final_m": float(bs[-1, 1] - base0[1]),
@@ -575,17 +617,23 @@ def simulate_drill(
     return ScenarioRun(summary, samples)
 
 
-def run_drill(stiffness: str = "soft", whole_body: bool = False, save: str | None = None) -> dict:
-    """Scenario (b): push the grasped 2 kg drill along +y into a pilot hole 2 cm below the line.
+def run_drill(stiffness: str = "soft", whole_body: bool = True, save: str | None = None) -> dict:
+    """Scenario (b), the thesis' sequence (Fig. 4.20b): the grasped 2 kg drill is brought
+    along +x in front of a pilot hole (K high on x), aimed, then pushed three times along +y
+    into the hole, whose centre lies 2 cm below the line (K high on y).
 
-    ``stiffness``: ``soft`` (diag(200, 1500, 200) N/m: stiff only along the push, as in
-    Fig. 4.20b) or ``stiff`` (1500 N/m isotropic); rotational 50 N m/rad. The operator holds
-    1 s (the target carries the tool weight over K_z so the free drill line is at the grasp
-    height), pushes the target 3 cm beyond the hole bottom in 3 s (minimum jerk) and holds 2 s.
-    Returns the summary: the line's offset from the hole (m), the commanded push K_y x
-    penetration (N), the wall's contact force on the drill (y mean over the hold, |z| peak
-    over the push and hold, N), F/T readings (tool weight removed for z), where the tip ended
-    (m), base motion, torque saturation, timings.
+    ``stiffness``: ``soft`` (reach diag(1500, 200, 200), pierce diag(200, 1500, 200) N/m) or
+    ``stiff`` (1500 N/m isotropic throughout); rotational 100 N m/rad. ``whole_body``:
+    manipulation with the base moving by its admittance (the default) or the base locked
+    (arm only, the contrast). The operator waits 0.5 s, reaches in 2.5 s (minimum jerk), aims
+    for 2 s (the target carries the tool's weight over K_z and is corrected twice by the bit's
+    height error; the stiffness switches to the pierce one at the end), then three times:
+    pushes the target 3 cm beyond the hole bottom in 1.5 s, holds 1.5 s, retracts in 1 s (not
+    after the last). Twists go with the poses (feed-forward). Returns the summary: the reach's
+    x error and the line's offset from the hole (m), the commanded push K_y x penetration (N),
+    the wall's contact force on the drill (y mean over the last second of each hold and per
+    push, |z| peak from the first push on, N), F/T readings (tool weight removed for z), where
+    the tip ended (m), base motion, torque saturation, timings.
     """
     return simulate_drill(stiffness, whole_body, save).summary
 
@@ -602,7 +650,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--save", metavar="FILE.rrd", default=None)
     r = sub.add_parser("drill", help="(b) push the drill into the wall")
     r.add_argument("--k", choices=sorted(DRILL_STIFFNESS), default="soft")
-    r.add_argument("--whole-body", action="store_true", help="let the base move (admittance)")
+    r.add_argument("--arm-only", action="store_true", help="lock the base")
     r.add_argument("--save", metavar="FILE.rrd", default=None)
     return p
 
@@ -612,7 +660,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.scenario == "door":
         out = run_door(args.k, not args.arm_only, args.save)
     else:
-        out = run_drill(args.k, args.whole_body, args.save)
+        out = run_drill(args.k, not args.arm_only, args.save)
     json.dump(out, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return 0

@@ -4,7 +4,8 @@
      robot_side.scenarios puts the hand on the drill by inverse kinematics and welds it.
 
      Drill (`drill`, free body, 2.0 kg): body frame = grasp point, world-aligned when placed
-     at (0.60, 0.20, 1.00). The bit's axis is the body's +y axis through the grasp point, so a
+     at (0.50, 0.20, 1.00), 0.10 m to the side (-x) of the pilot hole: the operator first
+     brings it along +x in front of the hole, then pierces along +y. The bit's axis is the body's +y axis through the grasp point, so a
      push along the bit makes no moment about the hand. Motor body (cylinder r 0.035 m along y,
      y -0.10 .. 0.08, 1.0 kg), pistol grip (0.35 kg) and battery (0.5 kg) below it, chuck
      (0.10 kg) and a 4 mm-radius bit (0.05 kg) ending at the site `drill_tip`, y = 0.224 m.
@@ -80,7 +81,7 @@
             pos="-0.021607 0.015963 0" axisangle="0 0 1 -43.8309" material="chamfer"/>
     </body>
 
-    <body name="drill" pos="0.60 0.20 1.00">
+    <body name="drill" pos="0.50 0.20 1.00">
       <freejoint name="drill"/>
       <site name="drill_grasp" pos="0 0 0" size="0.008" rgba="0 1 0 1"/>
       <geom name="drill_motor" class="tool" type="cylinder" size="0.035 0.09"
