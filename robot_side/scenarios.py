@@ -11,11 +11,13 @@ and the contacts that matter; contacts are watched at every physics step.
 
 (a) door (:func:`run_door`): the closet door of ``sim/scenes/door.xml`` (0.5 m, 8 kg,
     hinge friction 20 N m, damping 1 N m s/rad, spring 2 N m/rad, handle 0.45 m from the
-    hinge). The operator pulls the hand 0.5 m back (-x, world) in 5 s along a straight line
-    (minimum-jerk profile), then holds 2 s, under one of :data:`DOOR_STIFFNESS`.
-(b) drill (:func:`run_drill`): the 2 kg drill of ``sim/scenes/drill.xml`` pushed along +y into
-    a pilot hole whose centre is 2 cm below the commanded line, with K = diag(200, 1500, 200)
-    N/m (``soft``, the thesis' choice) or isotropic 1500 N/m (``stiff``, the contrast).
+    hinge). The operator pulls the hand back (-x, world) along a straight line (minimum-jerk
+    profile, at most 0.5 m in 5 s) as far as the door follows, stops when it stops, and holds,
+    under one of :data:`DOOR_STIFFNESS`.
+(b) drill (:func:`run_drill`): the 2 kg drill of ``sim/scenes/drill.xml`` brought along +x in
+    front of a pilot hole (K high on x), then pushed three times along +y into it, its centre
+    2 cm below the commanded line (K high on y; ``soft``, the thesis' sequence), or with
+    isotropic 1500 N/m throughout (``stiff``, the contrast).
 
 Frames: world (z up) unless said. Forces F_ext: what the environment applies to the robot at
 the EE (pull the door towards -x and F_ext,x > 0).
@@ -69,6 +71,17 @@ DOOR_PULL_TIME = 5.0
 """Duration of the pull (s)."""
 DOOR_HOLD_TIME = 2.0
 """Hold after the pull (s)."""
+DOOR_MAX_PULL_FORCE = 150.0
+"""N: the operator never leads the hand by more than this over the stiffness along the pull
+(the lead is what the stiffness turns into force): a person who watches the door pulls as far
+as it follows and does not yank it (:class:`DoorPuller`)."""
+DOOR_STOP_RATE = 0.02
+"""rad/s: below this (for :data:`DOOR_STOP_TIME`, once it opened by :data:`DOOR_OPEN_DEG`)
+the door has stopped, and the operator stops pulling."""
+DOOR_STOP_TIME = 0.3
+"""s the door must stay below :data:`DOOR_STOP_RATE` to count as stopped."""
+DOOR_OPEN_DEG = 5.0
+"""deg the door must have opened before the operator watches for it to stop."""
 DOOR_HAND_PITCH = math.radians(45.0)
 """The hand points forward (+x) and this much down at the handle (rad)."""
 DOOR_SETTLE = 0.3
@@ -253,6 +266,55 @@ class ScenarioRun:
 
 
 # ---------------------------------------------------------------------------------- door
+@dataclass
+class DoorPuller:
+    """The door scenario's operator: pulls the hand target back along world −x by ``pull`` m
+    in ``pull_time`` s (minimum jerk), as a person who watches the door:
+
+    * it never leads the hand by more than ``lead`` m along the pull: the plan's lead a over the
+      measured EE is compressed smoothly to lead · tanh(a / lead) (≈ a while small), so the
+      stiffness along the pull never turns it into more than K_x x lead of force;
+    * it stops when the door stops: once the door has opened by :data:`DOOR_OPEN_DEG` and its
+      rate has stayed below :data:`DOOR_STOP_RATE` for :data:`DOOR_STOP_TIME`, the target goes
+      to the hand and stays there (``stopped_at``: the time, s from the start of the pull).
+
+    :meth:`command` returns the target (world, m) and its velocity (m/s), the command's rate.
+    """
+
+    p0: F
+    pull: float
+    pull_time: float
+    lead: float
+    stopped_at: float | None = None
+    _slow_since: float | None = None
+    _last: F | None = None
+    _hold: F | None = None
+
+    def command(self, t: float, ee: F, angle: float, rate: float) -> tuple[F, F]:
+        if self.stopped_at is None and math.degrees(angle) > DOOR_OPEN_DEG:
+            if abs(rate) < DOOR_STOP_RATE:
+                self._slow_since = t if self._slow_since is None else self._slow_since
+                if t - self._slow_since >= DOOR_STOP_TIME:
+                    self.stopped_at = t
+                    self._hold = np.array(ee, dtype=np.float64)
+            else:
+                self._slow_since = None
+        if self._hold is not None:
+            target = self._hold.copy()
+        else:
+            dx = -self.pull * min_jerk(t / self.pull_time)[0]
+            # the plan's lead over the hand along the pull, compressed smoothly below `lead`
+            ahead = max(0.0, float(ee[0] - self.p0[0]) - dx)
+            if ahead > 0.0:
+                dx = float(ee[0] - self.p0[0]) - self.lead * math.tanh(ahead / self.lead)
+            target = self.p0 + np.array([dx, 0.0, 0.0])
+        velocity = np.zeros(3)
+        if self._last is not None and self._hold is None:
+            velocity = (target - self._last) * COMMAND_RATE_HZ
+        self._last = target
+        return target, velocity
+
+
 def simulate_door(
     stiffness: str = "directional",
     whole_body: bool = True,
@@ -263,8 +325,12 @@ def simulate_door(
     pull: float = DOOR_PULL,
     pull_time: float = DOOR_PULL_TIME,
     hold_time: float = DOOR_HOLD_TIME,
+    max_pull_force: float = DOOR_MAX_PULL_FORCE,
 ) -> ScenarioRun:
-    """Run scenario (a) and return its summary and series (see :func:`run_door`)."""
+    """Run scenario (a) and return its summary and series (see :func:`run_door`).
+
+    ``max_pull_force``: N, sets the operator's largest lead over the hand (over K_x); inf: the
+    open-loop pull of issue 4 (which keeps pulling after the door has stopped)."""
     if stiffness not in DOOR_STIFFNESS:
         raise ValueError(f"stiffness must be one of {sorted(DOOR_STIFFNESS)}")
     wall0 = time.perf_counter()
@@ -298,13 +364,22 @@ def simulate_door(
     n = int(round((pull_time + hold_time) * COMMAND_RATE_HZ))
     t_grasp = core.time
     base0 = core.base_pose()
-    saturated = 0
+    saturated = saturated_opening = ticks_opening = 0
     first_contact: tuple[float, float] | None = None
+    lead = max_pull_force / DOOR_STIFFNESS[stiffness][0]
+    operator = DoorPuller(p0, pull, pull_time, lead)
     for k in range(n + 1):
         t = k / COMMAND_RATE_HZ
-        core.apply(PoseCommand(p0 + np.array([-pull * min_jerk(t / pull_time)[0], 0.0, 0.0]), quat))
+        ee = core.model.ee_pos
+        target, velocity = operator.command(t, ee, w.door_angle(), w.joint_velocity("door_hinge"))
+        core.apply(PoseCommand(target, quat))
+        core.apply(TwistCommand(velocity, np.zeros(3)))
         for _ in range(ticks):
-            saturated += core.tick().saturated
+            sat = core.tick().saturated
+            saturated += sat
+            if operator.stopped_at is None:
+                saturated_opening += sat
+                ticks_opening += 1
         angle = w.door_angle()
         peak, steps = door_base.take()
         if steps and first_contact is None:
@@ -346,6 +421,13 @@ def simulate_door(
     ang = np.degrees(samples.array("angle"))
     wr = np.asarray(samples.wrench)
     bs = np.asarray(samples.base)
+    t_pull = np.asarray(samples.t) - t_grasp
+    stop = operator.stopped_at
+    opening = t_pull <= (stop if stop is not None else np.inf)  # until the operator stops
+    after = ~opening
+    drift = (
+        float(np.linalg.norm(bs[-1, :2] - bs[after][0, :2])) if np.any(after) else 0.0
+    )  # the base's motion after the stop (m)
     summary: dict[str, Any] = {
         "scenario": "door",
         "door_inertia_kg_m2": door_inertia(w),
@@ -359,6 +441,14 @@ def simulate_door(
         "fx_peak_N": float(np.abs(wr[:, 0]).max()),
         "fy_peak_N": float(np.abs(wr[:, 1]).max()),
         "fz_peak_N": float(np.abs(wr[:, 2]).max()),
+        "max_pull_force_N": max_pull_force,
+        "opening_end_s": stop,
+        "opening_end_deg": float(ang[opening][-1]),
+        "fx_peak_opening_N": float(np.abs(wr[opening, 0]).max()),
+        "fy_peak_opening_N": float(np.abs(wr[opening, 1]).max()),
+        "f_final_N": float(np.linalg.norm(wr[t_pull >= t_pull[-1] - 1.0, :3].mean(axis=0))),
+        "torque_saturated_fraction_opening": saturated_opening / float(max(ticks_opening, 1)),
+        "base_drift_after_stop_m": drift,
         "base_dx_final_m": float(bs[-1, 0] - base0[0]),
         "base_dx_min_m": float(bs[:, 0].min() - base0[0]),
         "base_dy_final_m": float(bs[-1, 1] - base0[1]),
@@ -399,14 +489,18 @@ def door_inertia(world: Any) -> float:
 def run_door(
     stiffness: str = "directional", whole_body: bool = True, save: str | None = None
 ) -> dict:
-    """Scenario (a): open the closet door by pulling the hand 0.5 m back (-x) in 5 s, hold 2 s.
+    """Scenario (a): open the closet door by pulling the hand back (-x, world), as far as 0.5 m
+    in 5 s, then hold, 7 s in all (:class:`DoorPuller`: the operator never leads the hand by
+    more than 150 N over K_x, and stops, holding the hand where it is, once the door stops).
 
     ``stiffness``: ``directional`` (diag(1500, 200, 200) N/m, Fig. 4.20a), ``stiff`` (1500
     N/m isotropic) or ``soft`` (200 N/m isotropic); rotational 50 N m/rad. ``whole_body``:
     manipulation mode with the base moving by its admittance (True) or the base locked (arm
     only). ``save``: write a Rerun recording there. Returns the summary: door angle (max,
-    final, deg), F_ext peaks (N), base motion (m, rad), door-base closest distance (m) and
-    contact (per physics step), arm-door contact, torque saturation, timings.
+    final, deg), F_ext peaks (N) over the run and over the opening (until the operator
+    stopped), the force left at the end (mean over the last second), base motion (m, rad)
+    and its drift after the stop, door-base closest distance (m) and contact (per physics
+    step), arm-door contact, torque saturation (whole run and opening), timings.
     """
     return simulate_door(stiffness, whole_body, save).summary
 

@@ -1,6 +1,7 @@
 """Scenario (a), door opening (issue 4 §6, thesis §4.2.1, Fig. 4.20a).
 
-The same synthetic operator (pull the hand 0.5 m back along world -x in 5 s, hold 2 s) under
+The same synthetic operator (pull the hand back along world -x, at most 0.5 m in 5 s, never
+leading the hand by more than 150 N over K_x, stopping when the door stops; 7 s in all) under
 three stiffnesses with whole-body control, and the directional one with the base locked. Real
 MuJoCo door (8 kg, 20 N m hinge friction, 1 N m s/rad, 2 N m/rad spring), real controller;
 each run is shared by the tests below (module-scoped)."""
@@ -17,6 +18,7 @@ import pytest
 
 from robot_side.scenarios import (
     DOOR_GEOMETRIC_CONTACT_DEG,
+    DOOR_MAX_PULL_FORCE,
     DOOR_PULL_TIME,
     ScenarioRun,
     simulate_door,
@@ -58,6 +60,24 @@ def test_directional_stiffness_opens_the_door_at_least_45_deg(directional: Scena
     s = directional.summary
     assert s["angle_max_deg"] >= 45.0, s
     assert s["settle_drift_m"] < 1e-4  # the hand really started at the handle
+
+
+def test_the_operator_stops_when_the_door_stops_and_nothing_saturates(
+    directional: ScenarioRun, stiff: ScenarioRun, soft: ScenarioRun, arm_only: ScenarioRun
+) -> None:
+    """Honest figures (issue 10 §6): the operator pulls as far as the door follows and stops
+    when it stops, so the Panda is torque-saturated on fewer than 5 % of the ticks (measured
+    0 %), the pull force stays near the operator's bound during the opening, and once the
+    operator has stopped nothing is left pulling (the door's static band only)."""
+    for run in (directional, stiff, soft, arm_only):
+        s = run.summary
+        assert s["torque_saturated_fraction"] < 0.05, s
+        assert s["opening_end_s"] is not None and s["opening_end_s"] < DOOR_PULL_TIME + 1.0, s
+        assert s["fx_peak_opening_N"] <= 1.1 * DOOR_MAX_PULL_FORCE, s
+        assert s["f_final_N"] < 5.0, s
+        # the angle at the stop is the largest: the door does not swing on after it
+        assert s["opening_end_deg"] == pytest.approx(s["angle_max_deg"], abs=0.5)
+    assert directional.summary["base_drift_after_stop_m"] < 0.1
 
 
 def test_hand_torque_on_the_hinge_follows_the_door_dynamics(directional: ScenarioRun) -> None:
