@@ -623,15 +623,11 @@ def cmd_ft_decode(args: argparse.Namespace) -> int:
 
 
 def cmd_scenario(args: argparse.Namespace) -> int:
-    """Issue 4's manipulation scenarios in MuJoCo (door opening, drilling), JSON summary."""
+    """The manipulation scenarios in MuJoCo (door opening, drilling, pallet jack), JSON."""
     from robot_side import scenarios
 
-    save = args.save if not args.headless else None
-    if args.scenario == "door":
-        out = scenarios.run_door(args.k, not args.arm_only, save)
-    else:
-        out = scenarios.run_drill(args.k, not args.arm_only, save)
-    print(json.dumps(out, indent=2))
+    args.save = args.save if not args.headless else None
+    print(json.dumps(scenarios.run(args), indent=2))
     return 0
 
 
@@ -924,15 +920,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     fd.set_defaults(func=cmd_ft_decode)
 
-    sc = sub.add_parser("scenario", help="manipulation scenarios: door opening, drilling")
+    sc = sub.add_parser("scenario", help="manipulation scenarios: door, drilling, pallet jack")
     ssub = sc.add_subparsers(dest="scenario", required=True)
-    sd = ssub.add_parser("door", help="open a closet door (0.5 m pull in 5 s, hold 2 s)")
+    sd = ssub.add_parser("door", help="open a closet door (pull back as far as it follows)")
     sd.add_argument("--k", choices=["directional", "soft", "stiff"], default="directional")
     sd.add_argument("--arm-only", action="store_true", help="lock the base (arm-only control)")
     sr = ssub.add_parser("drill", help="reach a wall's pilot hole, push a 2 kg drill in 3 times")
     sr.add_argument("--k", choices=["soft", "stiff"], default="soft")
     sr.add_argument("--arm-only", action="store_true", help="lock the base (arm-only control)")
-    for q in (sd, sr):
+    sj = ssub.add_parser("cart", help="pull a pallet jack 3.2 m with a 90 deg turn")
+    sj.add_argument("--priority", choices=["balanced", "pallet_jack"], default="pallet_jack")
+    for q in (sd, sr, sj):
         fb.add_cli_flags(q)
         q.set_defaults(func=cmd_scenario)
 

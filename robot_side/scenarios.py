@@ -22,8 +22,10 @@ and the contacts that matter; contacts are watched at every physics step.
 Frames: world (z up) unless said. Forces F_ext: what the environment applies to the robot at
 the EE (pull the door towards -x and F_ext,x > 0).
 
-``python -m robot_side.scenarios door --k directional [--arm-only] [--save door.rrd]`` and
-``python -m robot_side.scenarios drill [--k soft|stiff]`` print the summary as JSON.
+``python -m robot_side.scenarios door --k directional [--arm-only] [--save door.rrd]``,
+``python -m robot_side.scenarios drill [--k soft|stiff] [--arm-only]`` and
+``python -m robot_side.scenarios cart [--priority balanced|pallet_jack]`` (scenario (c),
+:mod:`robot_side.scenario_cart`) print the summary as JSON.
 """
 
 from __future__ import annotations
@@ -735,7 +737,7 @@ def run_drill(stiffness: str = "soft", whole_body: bool = True, save: str | None
 # ------------------------------------------------------------------------------------ CLI
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m robot_side.scenarios", description="issue 4 manipulation scenarios"
+        prog="python -m robot_side.scenarios", description="manipulation scenarios"
     )
     sub = p.add_subparsers(dest="scenario", required=True)
     d = sub.add_parser("door", help="(a) open the closet door")
@@ -746,15 +748,25 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--k", choices=sorted(DRILL_STIFFNESS), default="soft")
     r.add_argument("--arm-only", action="store_true", help="lock the base")
     r.add_argument("--save", metavar="FILE.rrd", default=None)
+    c = sub.add_parser("cart", help="(c) pull a pallet jack along a path with a turn")
+    c.add_argument("--priority", choices=("balanced", "pallet_jack"), default="pallet_jack")
+    c.add_argument("--save", metavar="FILE.rrd", default=None)
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def run(args: argparse.Namespace) -> dict:
+    """The scenario the parsed ``args`` name (``build_parser``; ``hitl scenario`` too)."""
     if args.scenario == "door":
-        out = run_door(args.k, not args.arm_only, args.save)
-    else:
-        out = run_drill(args.k, not args.arm_only, args.save)
+        return run_door(args.k, not args.arm_only, args.save)
+    if args.scenario == "drill":
+        return run_drill(args.k, not args.arm_only, args.save)
+    from robot_side.scenario_cart import run_cart
+
+    return run_cart(args.priority, args.save)
+
+
+def main(argv: list[str] | None = None) -> int:
+    out = run(build_parser().parse_args(argv))
     json.dump(out, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return 0

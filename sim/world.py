@@ -47,6 +47,7 @@ SCENES: dict[str, Path] = {
     "debris": SCENES_DIR / "debris.xml",
     "materials": SCENES_DIR / "materials.xml",
     "materials_obstacle": SCENES_DIR / "materials_obstacle.xml",
+    "cart": SCENES_DIR / "cart.xml",
 }
 #: Controlled robot joints in q/v order.
 ROBOT_JOINTS: tuple[str, ...] = (
