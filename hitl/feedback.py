@@ -63,6 +63,7 @@ def default_blueprint() -> rrb.Blueprint:
             rrb.TimeSeriesView(name="base velocity (m/s, rad/s)", origin="plots/base_velocity"),
             rrb.TimeSeriesView(name="EE tracking error (m)", origin="plots/tracking"),
             rrb.TimeSeriesView(name="mode / status", origin="plots/status"),
+            rrb.TimeSeriesView(name="priority η, preset", origin="plots/priority"),
         ),
         column_shares=[3, 2],
         name="robot",

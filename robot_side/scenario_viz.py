@@ -1,6 +1,7 @@
-"""Rerun view of the manipulation scenarios (issue 4 §6, §8): the robot (:class:`RobotViz`)
-plus the scenario's own series under ``plots/scenario/...``: door angle, door-base distance
-and contact force, tool contact forces, base displacement.
+"""Rerun view of the manipulation scenarios (issue 4 §6, §8; issue 10 §7): the robot
+(:class:`RobotViz`) plus the scenario's own series under ``plots/...``: door angle, door-base
+distance and contact force, tool contact forces, base displacement, the pallet jack's error
+and steering.
 
 The scenario series get their own time-series views: the blueprint of
 :func:`scenario_blueprint` (the default one plus a "scenario" column) is sent once when the
@@ -28,12 +29,15 @@ def scenario_blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(name="stiffness diagonal (N/m)", origin="plots/stiffness"),
                 rrb.TimeSeriesView(name="base velocity (m/s, rad/s)", origin="plots/base_velocity"),
                 rrb.TimeSeriesView(name="EE tracking error (m)", origin="plots/tracking"),
+                rrb.TimeSeriesView(name="priority η, preset", origin="plots/priority"),
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="door angle (deg)", origin="plots/door/angle"),
                 rrb.TimeSeriesView(name="door-base (m, N)", origin="plots/door/base"),
                 rrb.TimeSeriesView(name="contact forces (N)", origin="plots/contact"),
                 rrb.TimeSeriesView(name="base displacement (m, rad)", origin="plots/base"),
+                rrb.TimeSeriesView(name="cart: error (m), steering (rad)", origin="plots/cart"),
+                rrb.TimeSeriesView(name="τ_v^ext (N, N m)", origin="plots/base_external"),
             ),
             column_shares=[3, 2, 2],
         ),

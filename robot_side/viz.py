@@ -1,5 +1,7 @@
 """Rerun view of the robot side: MOCA's geometry and pose, EE target vs actual, F_ext arrow,
-commanded and rendered stiffness ellipsoids at the EE, and time series."""
+commanded and rendered stiffness ellipsoids at the EE, the base's external torque τ_v^ext as
+an arrow at the base (its force part; 0.01 m per N, world frame), and time series, among them
+the priority weights η and the active preset (``plots/priority``)."""
 
 from __future__ import annotations
 
@@ -13,6 +15,9 @@ from robot_side.core import RobotSnapshot
 from sim.visual import body_name, body_poses, geom_shapes, moving_bodies
 
 MODE_INDEX = {"idle": 0, "locomotion": 1, "manipulation": 2, "hold": 3}
+PRIORITY_INDEX = {"balanced": 0, "arm": 1, "base": 2, "pallet_jack": 3, "custom": 4}
+"""The number ``plots/priority/preset`` plots for each priority (hitl.commands presets)."""
+ETA_NAMES = ("eta_base_x", "eta_base_y", "eta_base_yaw", "eta_arm")
 
 
 def _rgba(c: tuple[float, float, float, float]) -> list[int]:
@@ -108,6 +113,11 @@ class RobotViz:
             sink.scalar(f"plots/base_velocity/{ax}", t, s.base_velocity_cmd[i])
         sink.scalar("plots/tracking/ee_error", t, float(np.linalg.norm(s.ee_pos - s.ee_target_pos)))
         sink.scalar("plots/status/mode", t, MODE_INDEX.get(s.mode.value, -1))
+        for name, eta in zip(ETA_NAMES, s.eta, strict=True):
+            sink.scalar(f"plots/priority/{name}", t, eta)
+        sink.scalar("plots/priority/preset", t, PRIORITY_INDEX.get(s.priority, -1))
+        for i, ax in enumerate(("x", "y", "yaw")):
+            sink.scalar(f"plots/base_external/{ax}", t, s.tau_ext[i])
         for k, val in (extra or {}).items():
             sink.scalar(f"plots/status/{k}", t, val)
         if self._n % self.shape_every == 0:
@@ -123,6 +133,19 @@ class RobotViz:
                 "world/ee/f_ext",
                 t,
                 rr.Arrows3D(vectors=[f[:3] * 0.01], origins=[s.ee_pos], colors=[[220, 30, 30]]),
+            )
+            # τ_v^ext (base frame) as a world-frame arrow from the base's top plate
+            c, sn = np.cos(s.base_pose[2]), np.sin(s.base_pose[2])
+            te = s.tau_ext
+            fw = [c * te[0] - sn * te[1], sn * te[0] + c * te[1], 0.0]
+            sink.log(
+                "world/base/tau_ext",
+                t,
+                rr.Arrows3D(
+                    vectors=[np.array(fw) * 0.01],
+                    origins=[[s.base_pose[0], s.base_pose[1], 0.45]],
+                    colors=[[160, 60, 220]],
+                ),
             )
             for name, kmat, col in (
                 ("stiffness_commanded", s.k_commanded, [255, 140, 0, 60]),

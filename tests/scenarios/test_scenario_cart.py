@@ -8,6 +8,7 @@ and pulls it 3.17 m with a 90° turn; the hand turns with the tiller. Runs are s
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -27,8 +28,13 @@ def plain() -> ScenarioRun:
 
 
 @pytest.fixture(scope="module")
-def weighted() -> ScenarioRun:
-    return simulate_cart("pallet_jack")
+def rrd(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("cart") / "cart_weighted.rrd"
+
+
+@pytest.fixture(scope="module")
+def weighted(rrd: Path) -> ScenarioRun:
+    return simulate_cart("pallet_jack", save=str(rrd))
 
 
 def test_the_path_is_3m_with_a_90_degree_turn_and_the_tiller_follows_the_jack() -> None:
@@ -87,6 +93,27 @@ def test_the_plain_controller_turns_the_base_the_weighted_one_the_arm(
     assert abs(p["base_yaw_drift_in_hold_rad"]) > 3.0 * abs(w["base_yaw_drift_in_hold_rad"])
     for s in (p, w):
         assert s["error_rms_m"] < 0.02, s
+
+
+def test_recording_has_the_weights_the_preset_and_the_base_external_torque(
+    weighted: ScenarioRun, rrd: Path
+) -> None:
+    """Rerun (issue 10 §8): η and the active preset as time series, τ_v^ext as an arrow at the
+    base, the jack's error; the file verifies."""
+    rerun = shutil.which("rerun") or str(Path(sys.executable).parent / "rerun")
+    v = subprocess.run([rerun, "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    assert v.returncode == 0, v.stderr
+    stats = subprocess.run([rerun, "rrd", "stats", str(rrd)], capture_output=True, text=True)
+    text = stats.stdout + stats.stderr
+    for entity in (
+        "/plots/priority/eta_base_yaw",
+        "/plots/priority/eta_arm",
+        "/plots/priority/preset",
+        "/plots/base_external/yaw",
+        "/world/base/tau_ext",
+        "/plots/cart/error/m",
+    ):
+        assert entity in text, entity
 
 
 def test_hitl_scenario_cart_prints_the_summary() -> None:
