@@ -31,6 +31,7 @@ from hitl.commands import (  # noqa: E402
     ModeCommand,
     PoseCommand,
     StiffnessCommand,
+    TwistCommand,
 )
 from hitl.operator import OperatorConfig, OperatorNode  # noqa: E402
 from hitl.record.cli import robot_args_for  # noqa: E402
@@ -161,13 +162,15 @@ class ArmTeleImpedanceOperator(Device):
       recording's markers (GH centre and thorax frame from :func:`arm_from_markers`), through
       :class:`devices.emg.planner.HandMotionPlanner` (started on the robot's EE pose);
     * the tele-impedance stiffness of :class:`devices.emg.device.EmgReplay` (biceps EMG4,
-      triceps EMG5, simple mode), the newest one per 10 ms poll.
+      triceps EMG5, simple mode), the newest one per 10 ms poll;
+    * with each target, the planner's twist (the target's velocity: feed-forward).
     """
 
     name = "arm_tele_impedance"
     output_streams = {
         "mode": "hitl_msgs/msg/Mode",
         "pose": "geometry_msgs/msg/PoseStamped",
+        "twist": "geometry_msgs/msg/TwistStamped",
         "stiffness": "hitl_msgs/msg/Stiffness",
     }
 
@@ -222,6 +225,7 @@ class ArmTeleImpedanceOperator(Device):
             self.planner.start(h, self._ee[0], self._ee[1])
         if self.planner.active:
             out.append(DeviceOutput("pose", self.planner.target(h, t)))
+            out.append(DeviceOutput("twist", self.planner.twist(t)))
         out.extend(self.emg.poll(tau)[-1:])
         return out
 
@@ -234,7 +238,11 @@ class DoorScript:
     starts ``drive`` m before the pose of the door scenario (robot_side/scenarios.py: base at the
     world origin, hand on the handle, 45° down). Stiffness: ``k_reach`` while reaching; the
     scenario's "directional" K (stiff along the pull, soft across it) for the pull; 50 Nm/rad
-    rotational (the hand rolls about the bar).
+    rotational (the hand rolls about the bar). The pull is the door scenario's operator
+    (robot_side.scenarios.DoorPuller) on what this one sees, the robot's EE: it never leads the
+    hand by more than ``max_pull_force`` over K_x, and stops once the hand has stopped
+    (``stop_speed`` for ``stop_time``) after moving ``stop_after`` m: the target goes onto the
+    hand in 0.5 s (minimum jerk) and stays there.
     """
 
     drive: float = 1.0
@@ -256,6 +264,10 @@ class DoorScript:
     k_pull: tuple[float, float, float] = (1500.0, 200.0, 200.0)
     k_rot: float = 50.0
     base_damping: float = 104.0  # D_adm x: base torque = D v for the path velocity (Eq. 2.17)
+    max_pull_force: float = 150.0  # N
+    stop_speed: float = 0.01  # m/s
+    stop_time: float = 0.3  # s
+    stop_after: float = 0.05  # m
 
 
 def _hand_rotation(pitch: float) -> Any:
@@ -273,9 +285,10 @@ class DoorOpeningOperator(Device):
 
     locomotion, drive ``drive`` m to the closet (base virtual torque D_adm v(t), minimum jerk);
     switch to manipulation; bring the hand from where it is (the robot's EE feedback) to the
-    handle in 3 s (minimum jerk, orientation slerp); close the hand; pull the handle 0.5 m
-    back along -x in 5 s with the directional stiffness and hold 2 s; open the hand; switch
-    back to locomotion. Every stream, once started, is sent at 100 Hz to the end (a stream
+    handle in 3 s (minimum jerk, orientation slerp); close the hand; pull the handle back along
+    -x (at most 0.5 m in 5 s) with the directional stiffness as far as the door follows, stop
+    when it stops, hold; open the hand; switch back to locomotion. Each pose goes with its
+    twist (feed-forward). Every stream, once started, is sent at 100 Hz to the end (a stream
     that goes quiet trips the robot's command watchdog).
     """
 
@@ -284,19 +297,34 @@ class DoorOpeningOperator(Device):
         "mode": "hitl_msgs/msg/Mode",
         "base_wrench": "geometry_msgs/msg/WrenchStamped",
         "pose": "geometry_msgs/msg/PoseStamped",
+        "twist": "geometry_msgs/msg/TwistStamped",
         "stiffness": "hitl_msgs/msg/Stiffness",
         "hand": "hitl_msgs/msg/HandCommand",
     }
 
     def __init__(self, script: DoorScript | None = None) -> None:
+        from hitl.profiles import StallWatch
+
         super().__init__()
         self.s = script or DoorScript()
         self._t0: float | None = None
         self._ee: tuple[Any, Any] | None = None
         self._reach_from: tuple[Any, Any] | None = None
         self._events: set[str] = set()
+        self._watch = StallWatch(self.s.stop_speed, self.s.stop_time)
+        self._prev_ee: Any = None
+        self._ee_speed = 0.0
+        self._pull_from: Any = None
+        self._held: Any = None
+        self._relax_from: Any = None
+        self._last_p: Any = None
 
     def observe(self, ee_pos: Any, ee_quat: Any) -> None:
+        import numpy as np
+
+        if self._prev_ee is not None:
+            self._ee_speed = float(np.linalg.norm(ee_pos - self._prev_ee)) * 100.0  # 100 Hz
+        self._prev_ee = ee_pos.copy()
         self._ee = (ee_pos.copy(), ee_quat.copy())
 
     @property
@@ -309,23 +337,45 @@ class DoorOpeningOperator(Device):
             return True
         return False
 
-    def _pose(self, tau: float) -> Any:
+    def _pose(self, tau: float) -> tuple[Any, Any]:
+        """The pose command and its twist at script time tau (s)."""
         import numpy as np
         from scipy.spatial.transform import Rotation, Slerp
 
         from devices.scripted import min_jerk
+        from hitl.profiles import lead_limited
 
         s = self.s
-        assert self._reach_from is not None
+        assert self._reach_from is not None and self._ee is not None
         p0, q0 = self._reach_from
         handle = np.asarray(s.handle)
         r_grip = Rotation.from_matrix(_hand_rotation(s.hand_pitch))
-        a, _ = min_jerk((tau - s.switch_manip) / (s.reach_end - s.switch_manip))
+        dur = s.reach_end - s.switch_manip
+        a, da = min_jerk((tau - s.switch_manip) / dur)
         rots = Rotation.from_quat(np.stack([q0, r_grip.as_quat()]))
         quat = Slerp([0.0, 1.0], rots)(a).as_quat()
-        b, _ = min_jerk((tau - s.pull_start) / (s.pull_end - s.pull_start))
-        p = p0 + a * (handle - p0) + np.array([-s.pull * b, 0.0, 0.0])
-        return PoseCommand(p, quat / np.linalg.norm(quat))
+        p = p0 + a * (handle - p0)
+        ee = self._ee[0]
+        if tau + 1e-9 >= s.pull_start:
+            if self._pull_from is None:
+                self._pull_from = ee.copy()
+            if float(np.linalg.norm(ee - self._pull_from)) > s.stop_after:
+                self._watch.arm()
+            if self._held is None and self._watch.update(tau, self._ee_speed):
+                self._held = ee.copy()
+                self._relax_from = self._last_p.copy()
+            if self._held is not None:  # relax onto the hand in 0.5 s (no jump)
+                r, _ = min_jerk((tau - self._watch.stopped_at) / 0.5)
+                p = self._relax_from + r * (self._held - self._relax_from)
+            else:
+                b, _ = min_jerk((tau - s.pull_start) / (s.pull_end - s.pull_start))
+                lead = s.max_pull_force / s.k_pull[0]
+                p = p + np.array([lead_limited(-s.pull * b, ee[0] - handle[0], lead), 0, 0])
+            v = np.zeros(3) if self._last_p is None else (p - self._last_p) * 100.0
+        else:
+            v = (handle - p0) * (da / dur)
+        self._last_p = p.copy()
+        return PoseCommand(p, quat / np.linalg.norm(quat)), TwistCommand(v, np.zeros(3))
 
     def poll(self, t: float) -> list[DeviceOutput]:
         import numpy as np
@@ -349,7 +399,9 @@ class DoorOpeningOperator(Device):
             out.append(DeviceOutput("mode", ModeCommand(Mode.MANIPULATION, "at the closet")))
             self._reach_from = self._ee
         if self._reach_from is not None:
-            out.append(DeviceOutput("pose", self._pose(tau)))
+            pose, twist = self._pose(tau)
+            out.append(DeviceOutput("pose", pose))
+            out.append(DeviceOutput("twist", twist))
             k3 = s.k_pull if tau + 1e-9 >= s.close_hand else s.k_reach
             out.append(DeviceOutput("stiffness", StiffnessCommand(np.diag([*k3, *[s.k_rot] * 3]))))
         if tau + 1e-9 >= s.close_hand:
@@ -425,7 +477,6 @@ def make_door(out_dir: Path) -> dict[str, Any]:
         "name": "door_opening",
         "scene": "door",
         "base_start": [-script.drive, 0.0, 0.0],
-        "k_null": 100.0,  # as the door scenario (sim/SCENARIOS.md): the base would outrun the hand
         "operator": "DoorOpeningOperator: drive 1 m, switch, reach, grasp, pull 0.5 m, release, "
         "switch back",
     }

@@ -43,7 +43,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from hitl.commands import HandCommand, Mode, PoseCommand, StiffnessCommand, TwistCommand
-from hitl.profiles import min_jerk
+from hitl.profiles import StallWatch, lead_limited, min_jerk
 from robot_side.controllers.whole_body_impedance import ImpedanceConfig
 from robot_side.core import RobotConfig, RobotCore, rot_to_quat
 from robot_side.model import MocaModel
@@ -82,6 +82,8 @@ DOOR_STOP_RATE = 0.02
 the door has stopped, and the operator stops pulling."""
 DOOR_STOP_TIME = 0.3
 """s the door must stay below :data:`DOOR_STOP_RATE` to count as stopped."""
+DOOR_RELAX_TIME = 0.5
+"""s in which the stopped operator brings the target back onto the hand."""
 DOOR_OPEN_DEG = 5.0
 """deg the door must have opened before the operator watches for it to stop."""
 DOOR_HAND_PITCH = math.radians(45.0)
@@ -273,12 +275,15 @@ class DoorPuller:
     """The door scenario's operator: pulls the hand target back along world −x by ``pull`` m
     in ``pull_time`` s (minimum jerk), as a person who watches the door:
 
-    * it never leads the hand by more than ``lead`` m along the pull: the plan's lead a over the
-      measured EE is compressed smoothly to lead · tanh(a / lead) (≈ a while small), so the
-      stiffness along the pull never turns it into more than K_x x lead of force;
+    * it never leads the hand by more than ``lead`` m along the pull
+      (:func:`hitl.profiles.lead_limited`: the plan's lead a over the measured EE is compressed
+      smoothly to lead · tanh(a / lead)), so the stiffness along the pull never turns it into
+      more than K_x x lead of force;
     * it stops when the door stops: once the door has opened by :data:`DOOR_OPEN_DEG` and its
       rate has stayed below :data:`DOOR_STOP_RATE` for :data:`DOOR_STOP_TIME`, the target goes
-      to the hand and stays there (``stopped_at``: the time, s from the start of the pull).
+      to the hand in :data:`DOOR_RELAX_TIME` (minimum jerk: no jump a validation layer would
+      reject as an implied speed) and stays there (``stopped_at``: s from the start of the
+      pull).
 
     :meth:`command` returns the target (world, m) and its velocity (m/s), the command's rate.
     """
@@ -287,31 +292,34 @@ class DoorPuller:
     pull: float
     pull_time: float
     lead: float
-    stopped_at: float | None = None
-    _slow_since: float | None = None
+    _watch: StallWatch = field(
+        default_factory=lambda: StallWatch(DOOR_STOP_RATE, DOOR_STOP_TIME), repr=False
+    )
     _last: F | None = None
     _hold: F | None = None
+    _relax_from: F | None = None
+
+    @property
+    def stopped_at(self) -> float | None:
+        return self._watch.stopped_at
 
     def command(self, t: float, ee: F, angle: float, rate: float) -> tuple[F, F]:
-        if self.stopped_at is None and math.degrees(angle) > DOOR_OPEN_DEG:
-            if abs(rate) < DOOR_STOP_RATE:
-                self._slow_since = t if self._slow_since is None else self._slow_since
-                if t - self._slow_since >= DOOR_STOP_TIME:
-                    self.stopped_at = t
-                    self._hold = np.array(ee, dtype=np.float64)
-            else:
-                self._slow_since = None
+        if math.degrees(angle) > DOOR_OPEN_DEG:
+            self._watch.arm()
+        if self._hold is None and self._watch.update(t, rate):
+            self._hold = np.array(ee, dtype=np.float64)
+            self._relax_from = self._last.copy() if self._last is not None else self._hold
         if self._hold is not None:
-            target = self._hold.copy()
+            # the operator relaxes: the target goes to the hand in DOOR_RELAX_TIME (min jerk)
+            assert self.stopped_at is not None and self._relax_from is not None
+            a, _ = min_jerk((t - self.stopped_at) / DOOR_RELAX_TIME)
+            target = self._relax_from + a * (self._hold - self._relax_from)
         else:
-            dx = -self.pull * min_jerk(t / self.pull_time)[0]
-            # the plan's lead over the hand along the pull, compressed smoothly below `lead`
-            ahead = max(0.0, float(ee[0] - self.p0[0]) - dx)
-            if ahead > 0.0:
-                dx = float(ee[0] - self.p0[0]) - self.lead * math.tanh(ahead / self.lead)
+            planned = -self.pull * min_jerk(t / self.pull_time)[0]
+            dx = lead_limited(planned, float(ee[0] - self.p0[0]), self.lead)
             target = self.p0 + np.array([dx, 0.0, 0.0])
         velocity = np.zeros(3)
-        if self._last is not None and self._hold is None:
+        if self._last is not None:
             velocity = (target - self._last) * COMMAND_RATE_HZ
         self._last = target
         return target, velocity

@@ -125,11 +125,12 @@ def test_two_lockstep_replays_of_a_session_give_bit_identical_robot_trajectories
 
 def test_the_recorded_door_session_opens_the_door_on_a_fresh_robot():
     """recordings/door_opening: drive to the closet, reach, close the hand (the robot welds it to
-    the handle, 5 cm radius), pull 0.5 m, open the hand, switch back. Replayed in lockstep
-    against a robot rebuilt from the session's metadata (scene door, base 1 m back, k_null 100),
-    the door opens past 45° (the door scenario's whole-body figure is 56°, sim/SCENARIOS.md)."""
+    the handle, 5 cm radius), pull back as far as the door follows, open the hand, switch back.
+    Replayed in lockstep against a robot rebuilt from the session's metadata (scene door, base
+    1 m back, the controller's default k_null: no private constant), the door opens past 45°
+    (the door scenario's whole-body figure is 46°, sim/SCENARIOS.md)."""
     door = ROOT / "recordings" / "door_opening" / "session.mcap"
-    assert "k_null" in reader.load(door).config
+    assert "k_null" not in reader.load(door).config
     res = run_with_robot(door, progress=False)
     assert res["returncode"] == 0, res["robot_output"]
     r = res["robot"]

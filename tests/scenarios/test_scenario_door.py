@@ -123,14 +123,16 @@ def test_whole_body_base_moves_back_while_pulling_by_the_admittance(
 ) -> None:
     """The interaction force (F_ext,x > 0: the door holds the hand back) drives the base
     admittance backwards: the base's commanded velocity is negative along world x whenever the
-    hand pulls, and the base ends at least 5 cm back."""
+    hand pulls (until the operator stops with the door), and the base ends at least 5 cm
+    back."""
     smp = directional.samples
     t = pull_time(directional)
     wrench = np.asarray(smp.wrench)
     base = np.asarray(smp.base)
     v = np.asarray(smp.base_velocity_cmd)  # base frame, from the admittance
     vx_world = np.cos(base[:, 2]) * v[:, 0] - np.sin(base[:, 2]) * v[:, 1]
-    pulling = (wrench[:, 0] > 20.0) & (t <= DOOR_PULL_TIME)
+    # while the operator pulls (until it stops with the door)
+    pulling = (wrench[:, 0] > 20.0) & (t <= directional.summary["opening_end_s"])
     assert pulling.sum() > 100
     assert np.all(vx_world[pulling] < 0.0)
     assert directional.summary["base_dx_final_m"] <= -0.05
