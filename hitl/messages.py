@@ -86,6 +86,7 @@ class _T:
             "Wrench": "geometry_msgs/msg/Wrench",
             "WrenchStamped": "geometry_msgs/msg/WrenchStamped",
             "JointState": "sensor_msgs/msg/JointState",
+            "CompressedImage": "sensor_msgs/msg/CompressedImage",
             "Clock": "rosgraph_msgs/msg/Clock",
             "Stiffness": "hitl_msgs/msg/Stiffness",
             "Mode": "hitl_msgs/msg/Mode",
@@ -236,6 +237,51 @@ def joint_state(
         velocity=np.asarray(v, dtype=np.float64).copy(),
         effort=np.asarray(effort, dtype=np.float64).copy(),
     )
+
+
+#: Codecs of ``sensor_msgs/CompressedImage`` this toolkit reads and writes.
+IMAGE_CODECS: tuple[str, ...] = ("jpeg", "png")
+
+
+def image_codec(fmt: str) -> str:
+    """The codec of a CompressedImage ``format``: "jpeg" or "png".
+
+    Accepts the plain form ("jpeg", "png") and ROS image_transport's
+    "<pixel format>; <codec> compressed <pixel format>" (e.g. "bgr8; jpeg compressed bgr8");
+    ValueError for anything else.
+    """
+    codec = fmt.strip().lower()
+    if ";" in codec:  # "<pixel format>; <codec> compressed <pixel format>"
+        words = codec.split(";", 1)[1].split()
+        codec = words[0] if words else ""
+    if codec not in IMAGE_CODECS:
+        raise ValueError(f"unsupported image format {fmt!r}: expected one of {IMAGE_CODECS}")
+    return codec
+
+
+def compressed_image(t: float, frame_id: str, data: bytes, fmt: str = "jpeg") -> Any:
+    """``sensor_msgs/CompressedImage`` of encoded image bytes (JPEG or PNG).
+
+    t: the render stamp, s (the simulation time of the state the image shows); frame_id: the
+    camera (``camera_wrist``, ``camera_base``: MuJoCo camera frames, x right, y up, looking
+    along -z).
+    """
+    image_codec(fmt)
+    if not data:
+        raise ValueError("empty image data")
+    return T.CompressedImage(
+        header=header(t, frame_id), format=fmt, data=np.frombuffer(data, dtype=np.uint8).copy()
+    )
+
+
+def compressed_image_payload(msg: Any) -> tuple[float, str, str, bytes]:
+    """(stamp s, frame_id, codec "jpeg"|"png", encoded bytes) of a decoded CompressedImage;
+    ValueError for an unsupported format or empty data (the pixels are not decoded here)."""
+    codec = image_codec(str(msg.format))
+    data = np.asarray(msg.data, dtype=np.uint8).tobytes()
+    if not data:
+        raise ValueError("empty image data")
+    return time_to_stamp(msg.header.stamp), str(msg.header.frame_id), codec, data
 
 
 def vec3(v: Any) -> np.ndarray:

@@ -228,6 +228,26 @@ STREAMS: tuple[Stream, ...] = (
         "-",
         doc="loop rate, overruns, rejections by reason, watchdog",
     ),
+    # one stream per camera (not state/camera/<name>: a key is hitl/<robot>/<kind>/<stream>
+    # with no "/" in the stream id, which keys.parse, the recorder and this table rely on)
+    Stream(
+        "camera_wrist",
+        "state",
+        "sensor_msgs/msg/CompressedImage",
+        "15 Hz",
+        "camera_wrist",
+        "JPEG, 320x240 px",
+        doc="wrist camera image, stamp = sim time of the rendered state (sim/camera.py)",
+    ),
+    Stream(
+        "camera_base",
+        "state",
+        "sensor_msgs/msg/CompressedImage",
+        "15 Hz",
+        "camera_base",
+        "JPEG, 320x240 px",
+        doc="mast camera image, stamp = sim time of the rendered state (sim/camera.py)",
+    ),
     Stream(
         "clock",
         "state",

@@ -72,9 +72,9 @@
       <geom name="base_wheel_rr" class="base_geom" type="cylinder" size="0.11 0.04"
             pos="-0.24 -0.345 0.11" quat="1 1 0 0" rgba="0.1 0.1 0.1 1"/>
       <site name="base_site" pos="0 0 0" size="0.01"/>
-      <!-- mast camera: 1.30 m above the top plate, behind the arm, pitched 35 deg down towards
-           the workspace in front (optical axis meets the table top height z = 0.70 m at
-           x = 1.13 m); image right = base -y -->
+      <!-- mast camera: 1.5 m above the top plate, behind the arm, pitched 42 deg down towards
+           the workspace in front (the optical axis meets the table top height z = 0.70 m at
+           x = 1.08 m, near the table centre); image right = base -y -->
       <camera name="camera_base" mode="fixed" pos="-0.25 0 1.9" fovy="60"
               xyaxes="0 -1 0 0.66913 0 0.74314"/>
 
@@ -141,12 +141,12 @@
                         <inertial mass="0.6" pos="0 0 0.035" diaginertia="0.0018 0.00036 0.0018"/>
                         <site name="ft_sensor" pos="0 0 0" size="0.01" rgba="1 0 0 1"/>
                         <site name="ee" pos="0 0 0.1034" size="0.01" rgba="0 1 0 1"/>
-                        <!-- wrist camera beside the palm (+x side, 5 cm off the hand axis),
-                             looking along the hand z (out of the flange) tilted 12 deg towards
-                             the axis: both finger pads in the lower half of the image, image
-                             right = hand +y -->
+                        <!-- wrist camera beside the palm (+x side, 6 cm off the hand axis,
+                             5 cm out from the flange), looking along the hand z tilted 25 deg
+                             towards the axis (the optical axis crosses it 7.5 cm past the EE):
+                             the finger tips at the bottom of the image; image right = hand +y -->
                         <camera name="camera_wrist" mode="fixed" pos="0.06 0 0.05" fovy="58"
-                                xyaxes="0 1 0 0.96593 0 0.25882"/>
+                                xyaxes="0 1 0 0.90631 0 0.42262"/>
                         <geom name="hand_mount" class="arm_geom" type="cylinder" size="0.045 0.005"
                               pos="0 0 0.005" rgba="0.2 0.2 0.2 1"/>
                         <geom name="hand_palm" class="arm_geom" type="box" size="0.03 0.09 0.03"
