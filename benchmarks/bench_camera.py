@@ -2,8 +2,8 @@
 
 1. Render and encode cost per frame (p50/p99, ms) of each camera (``camera_wrist``,
    ``camera_base``) at 320 x 240 and 640 x 480, on the table scene with the arm moving, with
-   the default settings (no shadows, no reflection, no multisampling) and with shadows on;
-   plus the JPEG size.
+   the default settings (no shadows, no reflection, no multisampling) and with shadows on
+   (1024² shadow map); plus the JPEG size.
 2. The 1 kHz tick of a headless RobotCore run on the wall clock (table scene, manipulation, EE
    target on a 5 cm circle at 0.2 Hz, 100 Hz commands; the node's loop policy: gc frozen and
    off in the loop, a young collection once a second, 0.2 ms spin): tick duration p50/p99/max,
@@ -16,12 +16,18 @@
                   (the snapshot in shared memory under a process lock, frames back through a
                   pipe to a receiver thread).
 
-   Each variant runs in a fresh process, the variants interleaved over ``--rounds`` rounds (the
-   machine is shared: interleaving spreads its load over all three).
+   With ``--fifo N`` the three run again with the loop thread under SCHED_FIFO N (set after
+   the camera's threads exist): the machine's other load then cannot delay the loop, and what
+   is left is what the camera costs it (the GIL, in thread mode). Also the time from the start
+   of a snapshot's rendering to its frame reaching ``on_frame`` in the loop's process (the two
+   cameras render one after the other). Each variant runs in a fresh process, the variants
+   interleaved over ``--rounds`` rounds (the machine is shared: interleaving spreads its load
+   over all three).
 
-    python benchmarks/bench_camera.py [--seconds 10] [--rounds 3] [--frames 100] [--json]
+    python benchmarks/bench_camera.py [--seconds 10] [--rounds 3] [--frames 100] [--fifo 50]
     python benchmarks/bench_camera.py --only cost      # part 1 only
     python benchmarks/bench_camera.py --only loop      # part 2 only
+    python benchmarks/bench_camera.py --json
 """
 
 from __future__ import annotations
@@ -128,9 +134,14 @@ def run_loop(
     p0 = core.model.ee_pos.copy()
     quat = np.array([1.0, 0.0, 0.0, 0.0])
     cam: CameraWorker | None = None
+    delivery: list[float] = []  # s from the start of a snapshot's rendering to its frame here
+
+    def on_frame(f: Any) -> None:
+        delivery.append(time.time() - f.wall_time)
+
     if variant != "none":
         cfg = CameraConfig(rate_hz=15.0, mode=variant, nice=nice)
-        cam = CameraWorker(core.world.model, cfg).start()
+        cam = CameraWorker(core.world.model, cfg, on_frame=on_frame).start()
     data = core.world.data
     timing = TickTiming(1.0 / core.cfg.rate_hz)
     clock = WallClock(1.0, spin=2e-4)
@@ -161,6 +172,7 @@ def run_loop(
     if cam is not None:
         cam.stop()
         out.update(snapshots=cam.snapshots, frames=cam.frames, dropped=cam.dropped)
+        out["delivery"] = delivery
     return out
 
 
@@ -187,6 +199,9 @@ def loop_rounds(
             "snapshots_rendered": [r.get("frames", 0) // 2 for r in rs],
             "frames_dropped": [r.get("dropped", 0) for r in rs],
         }
+        d = [x for r in rs for x in r.get("delivery", [])]
+        if d:
+            summary[v]["frame_delivery"] = _pct(d)
     errors = {r["fifo_error"] for rs in runs.values() for r in rs if r["fifo_error"]}
     return {
         "seconds_per_run": seconds,
@@ -224,6 +239,12 @@ def _print_loop(res: dict[str, Any]) -> None:
             f"lateness p99 {s['lateness_p99_us_per_round']} us | misses "
             f"{s['deadline_miss_pct_per_round']} % | snapshots {s['snapshots_rendered']} "
             f"(dropped {s['frames_dropped']})"
+            + (
+                f" | render start -> frame here p50/p99 {s['frame_delivery']['p50_ms']:.1f} / "
+                f"{s['frame_delivery']['p99_ms']:.1f} ms"
+                if "frame_delivery" in s
+                else ""
+            )
         )
 
 

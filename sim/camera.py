@@ -176,18 +176,23 @@ def _gl_context(name: str, width: int, height: int) -> Any:
 class RenderSettings:
     """Image size [px] and rendering quality.
 
-    Defaults favour a software rasteriser (Mesa llvmpipe here): shadows cost about 2.5x the
-    plain render (a 4096² shadow map per light), the floor's reflection a second scene pass,
-    multisampling about 1.5x; see ``sim/README.md`` for the measured costs.
+    Defaults favour a software rasteriser (Mesa llvmpipe here): shadows cost about 3x the plain
+    render with a 1024² shadow map (20x with MuJoCo's default 4096²), the floor's reflection a
+    second scene pass, multisampling about 1.5x; see ``sim/README.md`` for the measured costs.
     """
 
     width: int = 320
     height: int = 240
     shadows: bool = False
+    shadow_size: int = 1024  # px, side of the shadow map (MuJoCo's default, 4096, costs 20x)
     reflections: bool = False
     samples: int = 0  # multisample anti-aliasing (0: off)
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.shadow_size, int) and 64 <= self.shadow_size <= 8192):
+            raise ValueError(
+                f"shadow_size must be an integer in 64..8192 px, got {self.shadow_size!r}"
+            )
         for what, v in (("width", self.width), ("height", self.height)):
             if not (isinstance(v, int) and 16 <= v <= 4096):
                 raise ValueError(f"camera {what} must be an integer in 16..4096 px, got {v!r}")
@@ -225,6 +230,7 @@ class CameraRenderer:
         m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), s.width)
         m.vis.global_.offheight = max(int(m.vis.global_.offheight), s.height)
         m.vis.quality.offsamples = s.samples
+        m.vis.quality.shadowsize = s.shadow_size
         self._ctx: Any = None
         self._con: Any = None
         try:
@@ -638,7 +644,8 @@ class CameraWorker:
         self._thread.start()
 
     def stop(self, timeout: float = 30.0) -> None:
-        """Stop after the frame in progress (if any) and release everything; idempotent."""
+        """Stop after the frame in progress (if any) and release everything; idempotent. Call
+        it once the loop no longer calls :meth:`offer` (after the loop, or from its thread)."""
         if self._stopped:
             return
         self._stopped = True

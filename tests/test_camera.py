@@ -360,3 +360,30 @@ def test_a_failing_frame_callback_is_counted_and_the_camera_goes_on(backend, tab
             assert worker.wait_frame("camera_base", seq - 1, TIMEOUT) is not None
             w.step(10)
         assert worker.callback_errors == 2 and worker.error is None
+
+
+def test_frames_are_latest_only_a_snapshot_waiting_behind_a_busy_renderer_is_replaced(
+    backend, table_model
+):
+    import threading
+
+    entered, gate = threading.Event(), threading.Event()
+
+    def slow_publisher(frame: cam.Frame) -> None:  # holds the renderer on its first frame
+        entered.set()
+        gate.wait(TIMEOUT)
+
+    w = SimWorld(table_model)
+    cfg = CameraConfig(cameras=("camera_base",), mode="thread", backend=backend)
+    with CameraWorker(table_model, cfg, on_frame=slow_publisher) as worker:
+        assert worker.submit(w.time, w.data.qpos, w.data.qvel) == 1
+        assert entered.wait(TIMEOUT)  # the renderer is busy with snapshot 1
+        stamps = {}
+        for seq in (2, 3):
+            w.step(5)
+            assert worker.submit(w.time, w.data.qpos, w.data.qvel) == seq
+            stamps[seq] = w.time
+        assert worker.dropped == 1  # 3 replaced 2 before the renderer could take it
+        gate.set()
+        f = worker.wait_frame("camera_base", 1, TIMEOUT)
+        assert f is not None and f.seq == 3 and f.stamp == stamps[3]
