@@ -176,15 +176,15 @@ def _gl_context(name: str, width: int, height: int) -> Any:
 class RenderSettings:
     """Image size [px] and rendering quality.
 
-    Defaults favour a software rasteriser (Mesa llvmpipe here): shadows cost about 3x the plain
-    render with a 1024² shadow map (20x with MuJoCo's default 4096²), the floor's reflection a
-    second scene pass, multisampling about 1.5x; see ``sim/README.md`` for the measured costs.
+    Defaults favour a software rasteriser (Mesa llvmpipe here): shadows cost about 2x the plain
+    render with a 1024² shadow map (15-20x with MuJoCo's default 4096²), the floor's reflection
+    (a second scene pass) about 1.5x, 4x multisampling about 2x; see ``sim/README.md``.
     """
 
     width: int = 320
     height: int = 240
     shadows: bool = False
-    shadow_size: int = 1024  # px, side of the shadow map (MuJoCo's default, 4096, costs 20x)
+    shadow_size: int = 1024  # px, side of the shadow map (MuJoCo's default 4096² costs 15-20x)
     reflections: bool = False
     samples: int = 0  # multisample anti-aliasing (0: off)
 
