@@ -31,12 +31,16 @@ import contextlib
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
 from sim import MOCA_MJCF, SCENES_DIR
 from sim.drag import DragField, add_drag_actuators
+from sim.partner import FtHandle, HumanPartner, MagneticClamp, add_clamp, mount_handle
+from sim.polishing import PolishingWorker
+from sim.pouring import PourModel, Scale
 
 #: Scene names understood by :func:`build_model` (a path to an MJCF file also works).
 SCENES: dict[str, Path] = {
@@ -48,6 +52,9 @@ SCENES: dict[str, Path] = {
     "materials": SCENES_DIR / "materials.xml",
     "materials_obstacle": SCENES_DIR / "materials_obstacle.xml",
     "cart": SCENES_DIR / "cart.xml",
+    "co_carry": SCENES_DIR / "co_carry.xml",
+    "polishing": SCENES_DIR / "polishing.xml",
+    "pouring": SCENES_DIR / "pouring.xml",
 }
 #: Controlled robot joints in q/v order.
 ROBOT_JOINTS: tuple[str, ...] = (
@@ -95,6 +102,7 @@ def build_spec(scene: str | Path = "table") -> mujoco.MjSpec:
     frame = spec.worldbody.add_frame(name="moca_mount")
     with _mujoco_log_off():  # see compile_spec
         spec.attach(robot, prefix="", frame=frame)  # keep the robot's names ("ee", "base_x", ...)
+        mount_handle(spec)  # the F/T handle on the hand, if the scene asks for it (sim/partner.py)
     mount_hand_tool(spec)
     add_drag_actuators(spec)  # the scene's viscous regions, if it declares any (sim/drag.py)
     for name, joint in zip(BASE_LOCKS, ROBOT_JOINTS[:3], strict=True):
@@ -120,6 +128,7 @@ def build_spec(scene: str | Path = "table") -> mujoco.MjSpec:
             data=[0.0] * 6 + [1.0, 0.0, 0.0, 0.0, 1.0] + [0.0],
             solref=list(GRASP_SOLREF),
         )
+    add_clamp(spec)  # the magnetic clamp handle <-> human wrist, if both exist (sim/partner.py)
     return spec
 
 
@@ -207,6 +216,14 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
         if _EMPTY_PREFIX_WARNING not in str(w.message):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return model
+
+
+class _StepHook(Protocol):
+    """A scene model stepped with the world (see :meth:`SimWorld._init_scene_physics`)."""
+
+    def reset(self) -> None: ...
+    def before_step(self) -> None: ...
+    def after_step2(self) -> None: ...
 
 
 def base_to_world_velocity(v_base: np.ndarray, yaw: float) -> np.ndarray:
@@ -360,7 +377,28 @@ class SimWorld:
                     b = int(m.body_parentid[b])
                 if b == self._hand_body:
                     self._drag_on_hand.append(k)
+        self._init_scene_physics()
         self.reset()
+
+    def _init_scene_physics(self) -> None:
+        """The scene's own physical models, None when the scene has none (``sim/SCENARIOS.md``).
+
+        ``handle`` (:class:`sim.partner.FtHandle`), ``partner`` (:class:`sim.partner.HumanPartner`)
+        and ``clamp`` (:class:`sim.partner.MagneticClamp`) in ``co_carry``; ``worker``
+        (:class:`sim.polishing.PolishingWorker`) in ``polishing``; ``pour``
+        (:class:`sim.pouring.PourModel`) and ``scale`` (:class:`sim.pouring.Scale`) in
+        ``pouring``. Those with per-step work are hooks: ``before_step()`` right before each
+        ``mj_step2``, ``after_step2()`` right after it (constraint forces valid), ``reset()``.
+        """
+        m, d = self.model, self.data
+        self.handle: FtHandle | None = FtHandle.from_model(m, d)
+        self.partner: HumanPartner | None = HumanPartner.from_model(m, d)
+        self.clamp: MagneticClamp | None = MagneticClamp.from_model(m, d, self.handle)
+        self.worker: PolishingWorker | None = PolishingWorker.from_model(m, d, self.watch_contacts)
+        self.pour: PourModel | None = PourModel.from_model(m, d)
+        self.scale: Scale | None = Scale.from_model(m, d)
+        hooks = (self.partner, self.clamp, self.worker, self.pour)
+        self._hooks: tuple[_StepHook, ...] = tuple(h for h in hooks if h is not None)
 
     # ------------------------------------------------------------------ setup
     def reset(self, keyframe: str | None = "home") -> None:
@@ -391,7 +429,11 @@ class SimWorld:
             watch.clear()
         if self.drag is not None:
             self.drag.forget()
+        for hook in self._hooks:
+            hook.reset()
         mujoco.mj_forward(m, d)
+        if self.scale is not None:
+            self.scale.reset()
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Teleport the robot to q (10,) with velocity v (10,, default 0); fingers untouched.
@@ -749,9 +791,13 @@ class SimWorld:
                 self._update_xfrc()
             if self.drag is not None:
                 self.drag.apply(m, d)
+            for hook in self._hooks:
+                hook.before_step()
             mujoco.mj_step2(m, d)
             if self._grasp_eq >= 0:
                 self._capture_grasp_force()
+            for hook in self._hooks:
+                hook.after_step2()
             for watch in self._watches:
                 watch.update(m, d)
             mujoco.mj_step1(m, d)
