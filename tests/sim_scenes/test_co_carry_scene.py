@@ -7,10 +7,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from _sim_hold import JointHold
 
 from devices.ft_handle.model import HandleConfig, handle_weight_on_sensor
 from sim import SimWorld, build_model
+from sim.holds import JointHold
 from sim.partner import BREAK_FORCE, CAPTURE_DISTANCE, HANDLE_OFFSET_EE, WristTrajectory
 
 G = 9.81

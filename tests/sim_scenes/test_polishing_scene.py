@@ -7,9 +7,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from _sim_hold import CartesianHold, JointHold
 
 from sim import SimWorld, build_model
+from sim.holds import CartesianHold, JointHold
 
 G = 9.81
 # the robot's stand-in: compliant along x (no stiffness: at rest it exerts no x force), stiff

@@ -7,11 +7,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from _sim_hold import JointHold
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim import SimWorld, build_model, build_spec, compile_spec
+from sim import SimWorld, build_model
+from sim.holds import JointHold, LipPourer, mocap_held
 from sim.pouring import (
     fill_angle,
     head_above_lip,
@@ -123,73 +123,9 @@ def test_scale_reads_a_placed_mass_within_2_percent(model: mujoco.MjModel, mass:
 
 
 # --------------------------------------------------------------------- a real pour
-def _pour_world() -> tuple[SimWorld, int]:
-    """The scene plus a mocap 'hand' welded to beaker_a at its grip point (the robot's
-    stand-in for these tests: the weld is the grasp weld's kind, 5 ms)."""
-    spec = build_spec("pouring")
-    spec.worldbody.add_body(name="test_holder", mocap=True, pos=[0.68, 0.20, 0.85])
-    spec.add_equality(
-        name="test_hold",
-        type=mujoco.mjtEq.mjEQ_WELD,
-        name1="test_holder",
-        name2="beaker_a",
-        objtype=mujoco.mjtObj.mjOBJ_BODY,
-        active=1,
-        solref=[0.005, 1.0],
-        data=[0.0] * 6 + [1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-    )
-    w = SimWorld(compile_spec(spec))
-    mocap = int(w.model.body_mocapid[w.model.body("test_holder").id])
-    return w, mocap
-
-
 LIP_LOCAL = np.array([0.0, -R_A, 0.05])  # beaker_a's lip when tilted about +x (mouth to -y)
-
-
-def _rx(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-class Pourer:
-    """Moves the holder so that beaker_a's lip sits at L(a) while tilted by a about +x."""
-
-    def __init__(self, w: SimWorld, mocap: int, hold: JointHold) -> None:
-        self.w, self.k, self.hold = w, mocap, hold
-        self.a = 0.0
-        self.up = np.array([0.68, -0.12, 0.95])  # the beaker upright over the scale
-        self.lip0 = self.up + LIP_LOCAL
-        self.lip1 = np.array([0.68, -0.185, 0.905])  # lip over the main beaker's mouth
-
-    def lip(self, a: float) -> np.ndarray:
-        s = min(a / np.deg2rad(60.0), 1.0)
-        return self.lip0 + (self.lip1 - self.lip0) * s
-
-    def place(self, p: np.ndarray, a: float) -> None:
-        d = self.w.data
-        d.mocap_pos[self.k] = p
-        d.mocap_quat[self.k] = (np.cos(a / 2), np.sin(a / 2), 0.0, 0.0)
-
-    def go(self, p_from: np.ndarray, p_to: np.ndarray, seconds: float) -> None:
-        n = int(seconds / self.w.dt)
-        for i in range(n):
-            s = (i + 1) / n
-            self.place(p_from + (p_to - p_from) * (s * s * (3 - 2 * s)), 0.0)
-            self.hold.step()
-
-    def tilt(self, a_to: float, seconds: float, check: list[float]) -> None:
-        n = int(seconds / self.w.dt)
-        a0 = self.a
-        for i in range(n):
-            self.a = a0 + (a_to - a0) * (i + 1) / n
-            self.place(self.lip(self.a) - _rx(self.a) @ LIP_LOCAL, self.a)
-            self.hold.step()
-            check.append(_balance(self.w))
-
-    def wait(self, seconds: float, check: list[float]) -> None:
-        for _ in range(int(seconds / self.w.dt)):
-            self.hold.step()
-            check.append(_balance(self.w))
+UP = np.array([0.68, -0.12, 0.95])  # beaker_a upright over the scale, clear of its beaker
+LIP_OVER_MOUTH = np.array([0.68, -0.185, 0.905])  # 37 mm above the main beaker's mouth
 
 
 def _balance(w: SimWorld) -> float:
@@ -199,11 +135,20 @@ def _balance(w: SimWorld) -> float:
 
 
 def test_pouring_into_the_scale_beaker_conserves_mass_and_the_reading_follows() -> None:
-    w, k = _pour_world()
+    w, k = mocap_held("pouring", "beaker_a")
     assert w.pour is not None and w.scale is not None
     pour, scale = w.pour, w.scale
     hold = JointHold(w)
-    pr = Pourer(w, k, hold)
+    balance: list[float] = []
+    onset: list[float] = []  # the beaker's tilt at the first step that poured
+
+    def on_step() -> None:
+        balance.append(_balance(w))
+        if not onset and pour.flow_rate("beaker_a") > 0.0:
+            onset.append(pour.tilt("beaker_a"))
+
+    pr = LipPourer(w, k, hold, LIP_LOCAL, UP, LIP_OVER_MOUTH, on_step)
+    fill0 = pour.fill_angle("beaker_a")
     start = w.body_pose("beaker_a")[0]
     pr.place(start, 0.0)
     hold.step(300)
@@ -211,20 +156,21 @@ def test_pouring_into_the_scale_beaker_conserves_mass_and_the_reading_follows() 
     assert abs(scale.reading()) < 2e-4
     pr.go(start, start + [0, 0, 0.15], 1.0)
     pr.go(start + [0, 0, 0.15], pr.up, 2.0)
-    balance: list[float] = []
-    # tilt past the fill angle: nothing flows before it
-    fill = pour.fill_angle("beaker_a")
-    pr.tilt(fill - np.deg2rad(3.0), 4.0, balance)
+    # tilt to just below the fill angle: nothing flows
+    pr.tilt(fill0 - np.deg2rad(3.0), 4.0)
     assert pour.content("beaker_a") == pytest.approx(0.10)
-    assert pour.flow_rate("beaker_a") == 0.0
+    assert pour.flow_rate("beaker_a") == 0.0 and not onset
+    # past it, it pours from where the content reaches the lip (within the weld's lag)
+    pr.tilt(fill0 + np.deg2rad(1.0), 1.0)
+    assert onset and abs(onset[0] - fill0) < np.deg2rad(0.5)
     checkpoints = []
     for a_pour, stop_at in ((np.deg2rad(70.0), 0.03), (np.deg2rad(82.0), 0.07)):
-        pr.tilt(a_pour, 2.0, balance)
+        pr.tilt(a_pour, 2.0)
         while pour.content("beaker_scale") + pour.in_flight() < stop_at:
-            pr.wait(0.01, balance)
+            pr.wait(0.01)
             assert w.time < 60.0
-        pr.tilt(np.deg2rad(50.0), 0.5, balance)  # back below the fill angle: the flow stops
-        pr.wait(1.5, balance)
+        pr.tilt(np.deg2rad(50.0), 0.5)  # back below the fill angle: the flow stops
+        pr.wait(1.5)
         assert pour.flow_rate("beaker_a") == 0.0 and pour.in_flight() == 0.0
         readings = []
         for _ in range(200):
@@ -246,22 +192,21 @@ def test_pouring_into_the_scale_beaker_conserves_mass_and_the_reading_follows() 
 
 
 def test_a_stream_that_misses_the_beaker_is_spilled_and_counted() -> None:
-    w, k = _pour_world()
+    w, k = mocap_held("pouring", "beaker_a")
     assert w.pour is not None and w.scale is not None
     hold = JointHold(w)
-    pr = Pourer(w, k, hold)
-    pr.lip1 = np.array([0.68, 0.02, 0.905])  # over the glove box floor, far from any beaker
-    pr.up = pr.lip1 - LIP_LOCAL + [0, 0, 0.05]
-    pr.lip0 = pr.up + LIP_LOCAL
+    balance: list[float] = []
+    lip = np.array([0.68, 0.02, 0.905])  # over the glove box floor, far from any beaker
+    up = lip - LIP_LOCAL + [0, 0, 0.05]
+    pr = LipPourer(w, k, hold, LIP_LOCAL, up, lip, lambda: balance.append(_balance(w)))
     start = w.body_pose("beaker_a")[0]
     pr.place(start, 0.0)
     hold.step(100)
     pr.go(start, start + [0, 0, 0.15], 1.0)
     pr.go(start + [0, 0, 0.15], pr.up, 1.0)
     scale0 = w.scale.gross()
-    balance: list[float] = []
-    pr.tilt(np.deg2rad(80.0), 3.0, balance)
-    pr.wait(1.0, balance)
+    pr.tilt(np.deg2rad(80.0), 3.0)
+    pr.wait(1.0)
     p = w.pour
     assert p.spilled() > 0.02
     assert p.content("beaker_scale") == 0.0

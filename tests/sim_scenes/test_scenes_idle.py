@@ -1,7 +1,7 @@
 """Every new scene steps 10 s of simulation time with the robot idle and MuJoCo stays quiet.
 
 Idle: base velocity command zero, arm held at `home` by gravity compensation and a joint PD
-(``_sim_hold.JointHold``), hand open; in `polishing` the hand holds the polisher (the scene's
+(``sim.holds.JointHold``), hand open; in `polishing` the hand holds the polisher (the scene's
 start), in `co_carry` the human stands still, in `pouring` the beakers stand.
 """
 
@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _sim_hold import JointHold
 
 from sim import SimWorld
+from sim.holds import JointHold
 
 QUIET = {"BADQPOS": 0, "BADQVEL": 0, "BADQACC": 0, "BADCTRL": 0}
 
