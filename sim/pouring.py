@@ -40,7 +40,9 @@ content and the stream's impact). :meth:`Scale.reading` = (f_z / g) − m_pan �
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import heapq
+import math
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -66,20 +68,20 @@ _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
 def _chords(R: float, y: float) -> tuple[float, float]:
     """S0 = ∫_{-R}^{y} 2√(R²−s²) ds and S1 = ∫_{-R}^{y} s 2√(R²−s²) ds."""
     y = min(max(y, -R), R)
-    r = np.sqrt(max(R * R - y * y, 0.0))
-    s0 = y * r + R * R * np.arcsin(y / R) + R * R * np.pi / 2.0
+    r = math.sqrt(max(R * R - y * y, 0.0))
+    s0 = y * r + R * R * math.asin(y / R) + R * R * math.pi / 2.0
     s1 = -(2.0 / 3.0) * r**3
-    return float(s0), float(s1)
+    return s0, s1
 
 
 def retained_volume(R: float, H: float, theta: float) -> float:
     """Largest volume [m³] a cylinder (inner radius R, depth H) tilted by ``theta`` from
     vertical holds without spilling: the part below the horizontal plane through the lip."""
     if theta <= 0.0:
-        return float(np.pi * R * R * H)
-    if theta >= np.pi / 2:
+        return math.pi * R * R * H
+    if theta >= math.pi / 2:
         return 0.0
-    t = float(np.tan(theta))
+    t = math.tan(theta)
     s0, s1 = _chords(R, H / t - R)
     return max((H - R * t) * s0 - t * s1, 0.0)
 
@@ -87,19 +89,19 @@ def retained_volume(R: float, H: float, theta: float) -> float:
 def surface_area(R: float, H: float, theta: float) -> float:
     """Area [m²] of the free surface through the lip at tilt ``theta`` (< π/2)."""
     if theta <= 0.0:
-        return float(np.pi * R * R)
-    t = float(np.tan(theta))
+        return math.pi * R * R
+    t = math.tan(theta)
     s0, _ = _chords(R, H / t - R)
-    return s0 / float(np.cos(theta))
+    return s0 / math.cos(theta)
 
 
 def fill_angle(R: float, H: float, volume: float) -> float:
     """The tilt [rad] at which a content of ``volume`` m³ reaches the lip (bisection)."""
     if volume <= 0.0:
-        return float(np.pi / 2)
+        return math.pi / 2
     if volume >= retained_volume(R, H, 0.0):
         return 0.0
-    lo, hi = 0.0, float(np.pi / 2)
+    lo, hi = 0.0, math.pi / 2
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         if retained_volume(R, H, mid) > volume:
@@ -114,7 +116,7 @@ def head_above_lip(R: float, H: float, theta: float, volume: float) -> float:
     beaker holds: the plane whose volume below it, in the beaker extended past its rim, is
     ``volume`` (Newton on retained_volume(R, H + h / cos θ, θ) = volume; its derivative is that
     plane's area). 0 if nothing exceeds. ``theta`` < π/2."""
-    c = float(np.cos(theta))
+    c = math.cos(theta)
     v0 = retained_volume(R, H, theta)
     if volume <= v0:
         return 0.0
@@ -158,12 +160,13 @@ class _Beaker:
     rate: float = 0.0  # kg/s out over the last step
 
 
-@dataclass
+@dataclass(order=True)
 class _Packet:
     arrival: float
-    target: int
-    mass: float
-    velocity: np.ndarray  # at the receiving content's surface, world
+    seq: int  # emission order: ties in arrival keep it
+    target: int = field(compare=False)
+    mass: float = field(compare=False)
+    velocity: np.ndarray = field(compare=False)  # at the receiving content's surface, world
 
 
 class PourModel:
@@ -210,12 +213,14 @@ class PourModel:
                 raise ValueError(f"{n}: initial content exceeds the beaker's volume")
             self.beakers.append(_Beaker(n, body, content, mouth, geom, R, H, m0, m0))
         self._index = {b.name: i for i, b in enumerate(self.beakers)}
-        self._queue: list[_Packet] = []
+        self._queue: list[_Packet] = []  # a heap on arrival time
+        self._seq = 0
         self._spilled = 0.0
         self._total = sum(b.mass for b in self.beakers)
         self._impact = np.zeros((len(self.beakers), 3))
         self._impact_on = np.zeros(len(self.beakers), dtype=bool)
         self._dirty = np.zeros(len(self.beakers), dtype=bool)
+        self._hits = np.zeros(len(self.beakers), dtype=bool)
         for i in range(len(self.beakers)):
             self._write(i)
 
@@ -238,6 +243,7 @@ class PourModel:
             b.rate = 0.0
             self._write(i)
         self._queue.clear()
+        self._seq = 0
         self._spilled = 0.0
         self._total = sum(b.mass for b in self.beakers)
         self._impact[:] = 0.0
@@ -277,21 +283,19 @@ class PourModel:
             self._emit(i, b, theta, head, dm, t_end)
         # arrivals
         self._impact[:] = 0.0
-        if self._queue:
-            keep: list[_Packet] = []
-            for pk in self._queue:
-                if pk.arrival <= t_end + 1e-12:
-                    tb = self.beakers[pk.target]
-                    tb.mass += pk.mass
-                    self._dirty[pk.target] = True
-                    self._impact[pk.target] += pk.mass * pk.velocity / dt
-                else:
-                    keep.append(pk)
-            self._queue = keep
+        hits = self._hits
+        hits[:] = False
+        q = self._queue
+        while q and q[0].arrival <= t_end + 1e-12:
+            pk = heapq.heappop(q)
+            self.beakers[pk.target].mass += pk.mass
+            self._dirty[pk.target] = True
+            self._impact[pk.target] += pk.mass * pk.velocity / dt
+            hits[pk.target] = True
         for i, b in enumerate(self.beakers):
             if self._dirty[i]:
                 self._write(i)
-            hit = bool(np.any(self._impact[i]))
+            hit = bool(hits[i])
             if hit or self._impact_on[i]:
                 d.xfrc_applied[b.content, :3] = self._impact[i]
                 d.xfrc_applied[b.content, 3:] = 0.0
@@ -302,7 +306,7 @@ class PourModel:
         return self.data.site_xmat[b.mouth].reshape(3, 3)[:, 2]
 
     def _tilt(self, b: _Beaker) -> float:
-        return float(np.arccos(np.clip(self._axis(b)[2], -1.0, 1.0)))
+        return math.acos(max(-1.0, min(1.0, float(self._axis(b)[2]))))
 
     def _emit(self, i: int, b: _Beaker, theta: float, head: float, dm: float, t: float) -> None:
         """Send ``dm`` kg from beaker i's lip: into the first beaker its path crosses, or spill."""
@@ -317,7 +321,9 @@ class PourModel:
         lip = d.site_xpos[b.mouth] + b.R * down
         vel = np.empty(6)
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b.body, vel, 0)
-        v = vel[3:] + np.cross(vel[:3], lip - d.xpos[b.body])
+        w_cross_r = np.empty(3)
+        mujoco.mju_cross(w_cross_r, vel[:3], lip - d.xpos[b.body])
+        v = vel[3:] + w_cross_r
         out = np.array([down[0], down[1], 0.0])
         no = float(np.linalg.norm(out))
         if no > 1e-9:
@@ -346,7 +352,8 @@ class PourModel:
         if best is None:
             self._spilled += dm
             return
-        self._queue.append(_Packet(t + best[0], best[1], dm, best[2]))
+        self._seq += 1
+        heapq.heappush(self._queue, _Packet(t + best[0], self._seq, best[1], dm, best[2]))
 
     def _write(self, i: int) -> None:
         """Content i's mass, CoM, inertia and visual fill into the model."""
