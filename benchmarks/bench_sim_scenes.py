@@ -31,14 +31,16 @@ from sim.holds import CartesianHold, JointHold, LipPourer, mocap_held  # noqa: E
 from sim.partner import WristTrajectory  # noqa: E402
 
 
-def _median_step_us(w: SimWorld, hold: JointHold | CartesianHold, n: int = 3000) -> float:
+def _step_us(w: SimWorld, hold: JointHold | CartesianHold, n: int = 3000) -> tuple[float, float]:
+    """(median, minimum) of one ``w.step()`` [µs] over n steps (the minimum is what an idle
+    core gives; on a loaded machine the median is the other processes' share too)."""
     times = []
     for _ in range(n):
         w.set_arm_torque(hold.torque())
         t = time.perf_counter()
         w.step()
         times.append(time.perf_counter() - t)
-    return statistics.median(times) * 1e6
+    return statistics.median(times) * 1e6, min(times) * 1e6
 
 
 def _quat(R: np.ndarray) -> np.ndarray:
@@ -61,27 +63,27 @@ def _seat(w: SimWorld, hold: JointHold) -> None:
 def step_costs() -> dict[str, float]:
     out: dict[str, float] = {}
     w = SimWorld(scene="table")
-    out["table_idle_us"] = _median_step_us(w, JointHold(w))
+    out["table_idle_us"], out["table_idle_min_us"] = _step_us(w, JointHold(w))
     w = SimWorld(scene="co_carry")
     hold = JointHold(w)
-    out["co_carry_idle_us"] = _median_step_us(w, hold)
+    out["co_carry_idle_us"], out["co_carry_idle_min_us"] = _step_us(w, hold)
     _seat(w, hold)
     assert w.partner is not None and w.handle is not None
     pc, Rc = w.handle.clamp_pose()
     w.partner.set_wrist_target(pc + Rc @ np.array([0.0, -0.02, 0.0]), _quat(Rc))  # 10 N pull
-    out["co_carry_clamped_pulled_us"] = _median_step_us(w, hold)
+    out["co_carry_clamped_pulled_us"], out["co_carry_clamped_pulled_min_us"] = _step_us(w, hold)
     w = SimWorld(scene="polishing")
     w.grasp("polisher")
     ch = CartesianHold(
         w, np.array([0, 2000, 2000, 100, 100, 100.0]), np.array([40, 120, 120, 8, 8, 8.0])
     )
-    out["polishing_held_us"] = _median_step_us(w, ch)
+    out["polishing_held_us"], out["polishing_held_min_us"] = _step_us(w, ch)
     assert w.worker is not None
     w.worker.push(10.0)
     ch.step(3000)
-    out["polishing_pressed_us"] = _median_step_us(w, ch)
+    out["polishing_pressed_us"], out["polishing_pressed_min_us"] = _step_us(w, ch)
     w = SimWorld(scene="pouring")
-    out["pouring_idle_us"] = _median_step_us(w, JointHold(w))
+    out["pouring_idle_us"], out["pouring_idle_min_us"] = _step_us(w, JointHold(w))
     w, k = mocap_held("pouring", "beaker_a")
     hold = JointHold(w)
     pr = LipPourer(
@@ -94,7 +96,7 @@ def step_costs() -> dict[str, float]:
     pr.go(start + [0, 0, 0.15], pr.up, 1.0)
     pr.tilt(np.deg2rad(75.0), 2.0)
     assert w.pour is not None and w.pour.flow_rate("beaker_a") > 0
-    out["pouring_flowing_us"] = _median_step_us(w, hold, 1000)
+    out["pouring_flowing_us"], out["pouring_flowing_min_us"] = _step_us(w, hold, 1000)
     return out
 
 
@@ -228,7 +230,6 @@ def pour_figures() -> dict[str, float]:
     scale.tare()
     pr.go(start, start + [0, 0, 0.15], 1.0)
     pr.go(start + [0, 0, 0.15], pr.up, 2.0)
-    t0 = w.time
     pr.tilt(np.deg2rad(80.0), 6.0)
     pr.tilt(np.deg2rad(50.0), 0.5)
     pr.wait(1.5)
@@ -239,7 +240,6 @@ def pour_figures() -> dict[str, float]:
         "pour_fill_angle_deg": float(np.rad2deg(fill)),
         "pour_onset_deg": float(np.rad2deg(onset[0])),
         "pour_peak_flow_g_s": float(a[:, 2].max() * 1e3),
-        "pour_duration_s": w.time - t0,
         "pour_poured_g": pour.content("beaker_scale") * 1e3,
         "pour_spilled_g": pour.spilled() * 1e3,
         "pour_in_flight_peak_g": float(a[:, 3].max() * 1e3),

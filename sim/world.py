@@ -23,6 +23,13 @@ queries (:meth:`SimWorld.door_angle`, :meth:`SimWorld.min_distance`,
 and a tool mounted on the hand (:func:`mount_hand_tool`). Constraint and contact forces are
 only valid right after ``mj_step2``, so the grasp force and the contact watches are captured
 there.
+
+Scenes with their own physics (``sim/SCENARIOS.md``): ``co_carry`` (the F/T handle mounted on
+the hand, a human partner's wrist and the magnetic clamp: ``sim/partner.py``), ``polishing``
+(the worker's push and the pad's contact force: ``sim/polishing.py``) and ``pouring`` (the flow
+model and the scale: ``sim/pouring.py``). Their models are SimWorld attributes (``handle``,
+``partner``, ``clamp``, ``worker``, ``pour``, ``scale``; None elsewhere) stepped as hooks around
+``mj_step2``.
 """
 
 from __future__ import annotations

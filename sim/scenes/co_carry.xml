@@ -1,4 +1,4 @@
-<!-- Co-carrying scene (issue 12 §3; thesis §4.1.1, Fig. 4.6): a simulated human partner, the
+<!-- Co-carrying scene (thesis §4.1.1, Fig. 4.6): a simulated human partner, the
      MOCA-MAN F/T handle on the hand, a 3.1 kg carrying case on a table and a goal table.
 
      Layout (world, m; MOCA's base origin starts at the world origin facing +x, sim.world.

@@ -1,4 +1,4 @@
-<!-- Collaborative polishing scene (issue 14 §3; thesis §4.1.2, Figs. 4.9–4.11): a polisher the
+<!-- Collaborative polishing scene (thesis §4.1.2, Figs. 4.9–4.11): a polisher the
      hand holds and a rough wooden board in front of the robot, polished along a line with the
      pad pushed on it along x. The robot's base origin starts at the world origin facing +x.
 

@@ -1,4 +1,4 @@
-<!-- Glove-box pouring scene (issue 14 §3; thesis §4.1.2, Figs. 4.13–4.15): a glove box on a
+<!-- Glove-box pouring scene (thesis §4.1.2, Figs. 4.13–4.15): a glove box on a
      stand in front of the robot, two source beakers on a shelf, and a scale with the main
      beaker. The robot's base origin starts at the world origin facing +x; its arm reaches
      into the box through the open front (the box's port on the robot side).
@@ -13,7 +13,7 @@
      hand's 80 mm takes it), 100 mm tall, 5 mm bottom; inner r 27.5 mm, depth 95 mm (225 ml).
      Body frame = grip point: the axis at mid-height, z = 0.85. Contents at start: 100 g
      (beaker_a, copper chloride solution, 42 mm deep) and 80 g (beaker_b, molybdenum sulfide
-     suspension); fill angles 62.4 deg and 66.1 deg.
+     suspension); fill angles 62.65 deg and 66.79 deg.
 
      Scale (static): base at (0.68, -0.20), 120 x 120 mm, z 0.75..0.77; pan `scale_pan`, 50 g,
      100 x 100 x 8 mm, z 0.77..0.778, on the force sensor `scale_force` (site `scale_site` at

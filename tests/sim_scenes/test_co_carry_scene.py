@@ -1,4 +1,4 @@
-"""Co-carry scene (issue 12 §2-3, thesis §4.1.1): layout, the case on its table, the handle's F/T
+"""Co-carry scene (thesis §4.1.1): layout, the case on its table, the handle's F/T
 sensor, the human's wrist and the magnetic clamp. Real MuJoCo, simulation time only.
 """
 

@@ -1,4 +1,4 @@
-"""Polishing scene (issue 14 §3, thesis §4.1.2): the held polisher, the worker's push and the
+"""Polishing scene (thesis §4.1.2): the held polisher, the worker's push and the
 pad's contact force on the board. Real MuJoCo, simulation time only.
 """
 

@@ -1,4 +1,4 @@
-"""Pouring scene (issue 14 §3, thesis §4.1.2): the flow model's geometry and weir, the scale,
+"""Pouring scene (thesis §4.1.2): the flow model's geometry and weir, the scale,
 and a pour from a held beaker into the scale's beaker. Real MuJoCo, simulation time only.
 """
 
