@@ -586,6 +586,9 @@ class MagneticClamp:
         return self._force.copy()
 
     def torque(self) -> np.ndarray:
-        """(3,) the weld's rotational constraint force of the last clamped step [N m], in the
-        weld's own (body-local) coordinates: use its norm."""
-        return self._torque.copy()
+        """(3,) the torque [N m] the human applied to the handle through the clamp in the last
+        clamped step, in the handle's frame Σ_FT, about the weld's anchor (the wearable part's
+        frame origin). It is half the weld's rotational ``efc_force``: MuJoCo's weld rows
+        carry the quaternion error, whose Jacobian is half the angular one (torquescale 1).
+        Not limited: the clamp breaks on the force only."""
+        return 0.5 * self._torque

@@ -253,6 +253,37 @@ def test_clamp_holds_30_N(world: SimWorld) -> None:
     assert w.clamp.peak_force < BREAK_FORCE
 
 
+@pytest.mark.parametrize("q_arm", [None, np.array([0.3, -0.6, 0.2, -2.2, 0.5, 1.8, 1.2])])
+def test_clamp_wrench_agrees_with_the_handle_sensor(
+    world: SimWorld, q_arm: np.ndarray | None
+) -> None:
+    """A twist and a pull of the wrist: the clamp's force and torque are what the handle's F/T
+    reads (weight removed), moved from the clamp face to the sensor."""
+    w = world
+    assert w.clamp is not None and w.handle is not None and w.partner is not None
+    w.lock_base(True)
+    hold = JointHold(w, q_arm)
+    hold.step(2000)
+    seat_and_clamp(w, hold)
+    pc, Rc = w.handle.clamp_pose()
+    twist = np.array([np.cos(0.05), 0.0, 0.0, np.sin(0.05)])  # 0.1 rad about world z
+    q = np.zeros(4)
+    mujoco.mju_mulQuat(q, twist, _quat(Rc))
+    w.partner.set_wrist_target(pc + np.array([0.01, 0.0, 0.0]), q, velocity=np.zeros(3))
+    hold.step(3000)
+    p_ft, R_ft = w.handle.pose()
+    ft = w.handle.wrench() - w.handle.weight_wrench()
+    f_ft = R_ft.T @ w.clamp.force()
+    r = R_ft.T @ (w.partner.wrist_pose()[0] - p_ft)  # the weld's anchor, in Σ_FT
+    assert ft[:3] == pytest.approx(f_ft, abs=0.02)
+    assert ft[3:] == pytest.approx(w.clamp.torque() + np.cross(r, f_ft), abs=0.01)
+    assert np.linalg.norm(w.clamp.torque()) > 0.5  # the twist is transmitted
+    # and the human's arm wrench is what the clamp carries, at rest
+    arm = w.partner.arm_force()
+    assert arm[:3] == pytest.approx(w.clamp.force(), abs=0.02)
+    assert np.linalg.norm(arm[3:]) == pytest.approx(np.linalg.norm(w.clamp.torque()), rel=0.02)
+
+
 def test_switch_state_and_events_reset(world: SimWorld) -> None:
     w = world
     assert w.clamp is not None
