@@ -323,6 +323,7 @@ class HumanPartner:
         self._v_d = np.zeros(3)
         self._w_d = np.zeros(3)
         self._last_set: tuple[float, np.ndarray] | None = None
+        self._v_lapse = np.inf  # when an estimated target velocity lapses [s, sim time]
         self._traj: WristTrajectory | None = None
         self._f = np.zeros(3)
         self._tau = np.zeros(3)
@@ -345,6 +346,7 @@ class HumanPartner:
         self._v_d[:] = 0.0
         self._w_d[:] = 0.0
         self._last_set = None
+        self._v_lapse = np.inf
         self._traj = None
         if self._torso0 is not None:
             d.mocap_pos[self._torso_mocap] = self._torso0[0]
@@ -360,6 +362,9 @@ class HumanPartner:
                 self._q_d[:] = q
             self._v_d[:] = v
             self._w_d[:] = w
+        elif float(d.time) >= self._v_lapse:
+            self._v_d[:] = 0.0
+            self._v_lapse = np.inf
         self._compute()
         d.qfrc_applied[self._dof : self._dof + 3] = self._f
         d.qfrc_applied[self._dof + 3 : self._dof + 6] = self._tau
@@ -387,9 +392,12 @@ class HumanPartner:
         angular_velocity: np.ndarray | None = None,
     ) -> None:
         """Intended wrist pose (world; quat unit (w, x, y, z), None keeps the last) and its
-        velocity [m/s, rad/s world]; without ``velocity``, the difference from the previous
-        target over the simulation time since it was set (zero for the first). Stops a
-        :meth:`play`. NaN/Inf or a non-unit quaternion raise ValueError and change nothing."""
+        velocity [m/s, rad/s world], used from the next step. A given ``velocity`` holds until
+        the next call. Without it, the velocity is the difference from the previous target over
+        the simulation time since that was set, and it lapses to zero once as much time has
+        passed again without a new target (a caller that stops streaming targets stands still;
+        the first target has zero velocity). Stops a :meth:`play`. NaN/Inf or a non-unit
+        quaternion raise ValueError and change nothing."""
         p = np.asarray(position, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError("wrist target position must be 3 finite values")
@@ -404,10 +412,12 @@ class HumanPartner:
                 if a.shape != (3,) or not np.all(np.isfinite(a)):
                     raise ValueError("wrist target velocities must be 3 finite values")
         t = float(self.data.time)
+        self._v_lapse = np.inf
         if velocity is not None:
             self._v_d[:] = velocity
         elif self._last_set is not None and t > self._last_set[0]:
             self._v_d[:] = (p - self._last_set[1]) / (t - self._last_set[0])
+            self._v_lapse = t + (t - self._last_set[0])
         elif self._last_set is None:
             self._v_d[:] = 0.0
         self._w_d[:] = 0.0 if angular_velocity is None else angular_velocity

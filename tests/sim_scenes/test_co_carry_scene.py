@@ -149,6 +149,27 @@ def test_wrist_follows_the_intended_pose_through_the_arm_impedance(world: SimWor
     assert hp.k_t == pytest.approx(500.0)
 
 
+def test_streamed_targets_give_their_velocity_and_a_pause_stands_still(world: SimWorld) -> None:
+    """Targets set every step without a velocity are followed with their finite-difference
+    velocity (no lag from the damping); when they stop, the intent stands still."""
+    w = world
+    assert w.partner is not None
+    hp = w.partner
+    hold = JointHold(w)
+    p0, _ = hp.wrist_pose()
+    v = np.array([0.0, 0.0, 0.05])
+    for _ in range(1000):
+        hp.set_wrist_target(p0 + v * (w.time + w.dt))  # the pose for the step's end
+        hold.step()
+    p_d, _ = hp.wrist_target()
+    # K_t (p_d - p) + D_t (v_d - v) = m a = 0 at steady speed: no lag once v = v_d
+    assert hp.wrist_pose()[0] == pytest.approx(p_d, abs=2e-4)
+    assert hp.wrist_velocity()[0] == pytest.approx(v, abs=2e-3)
+    hold.step(1000)  # no new target: the velocity lapses after one period, the wrist stops
+    assert hp.wrist_velocity()[0] == pytest.approx(np.zeros(3), abs=1e-4)
+    assert hp.wrist_pose()[0] == pytest.approx(p_d, abs=1e-4)
+
+
 def test_clamp_catches_only_at_the_clamp_face(world: SimWorld) -> None:
     w = world
     assert w.clamp is not None and w.handle is not None and w.partner is not None
