@@ -74,6 +74,27 @@ def start_recorder(
     return rec.start()
 
 
+def load_for_replay(path: str | Path, salvage: bool = False) -> Any:
+    """The session at ``path`` for a replay, with the warnings a user should see on stderr:
+    what a salvage lost, a recording its recorder did not finish, another robot model.
+    Raises :class:`hitl.record.reader.DamagedRecording` (one line) for a damaged file unless
+    ``salvage``."""
+    from hitl.record.reader import load
+
+    session = load(path, salvage=salvage)
+    if session.error:
+        print(f"hitl replay: salvage: {session.error}", file=sys.stderr)
+    elif not session.finished:
+        print(
+            f"hitl replay: warning: {path} was not finished by its recorder (killed?): "
+            "what it received in its last second may be missing",
+            file=sys.stderr,
+        )
+    if warn := session.model_mismatch():
+        print(f"hitl replay: warning: {warn}", file=sys.stderr)
+    return session
+
+
 def robot_args_for(session_config: dict[str, Any]) -> list[str]:
     """``hitl robot`` flags that rebuild the recorded robot (scene, base start pose, null-space
     stiffness)."""
@@ -104,6 +125,7 @@ def run_with_robot(
     record: str | Path | None = None,
     loop: bool = False,
     lookahead: float = 0.05,
+    salvage: bool = False,
 ) -> dict[str, Any]:
     """Replay ``path`` against a ``hitl robot`` process started here on a free loopback port.
 
@@ -113,15 +135,13 @@ def run_with_robot(
     ``save`` (an .rrd path) and ``rerun_flags`` go to the robot, so the Rerun output is the
     robot's response with the live view's blueprint. ``record``: also record the replayed
     session (inputs and the robot's response) to this MCAP file. ``loop``: start the session
-    over (a new source each pass) until ``duration``. Returns {"robot": its JSON
-    summary, "replay": replay stats, "recorder": recorder stats or None, "returncode"}.
+    over (a new source each pass) until ``duration``. ``salvage``: replay what is readable
+    from a damaged file (else it is refused, see :func:`load_for_replay`). Returns {"robot":
+    its JSON summary, "replay": replay stats, "recorder": recorder stats or None, "returncode"}.
     """
-    from hitl.record.reader import load
     from hitl.record.replay import ReplayConfig, Replayer, schedule
 
-    session = load(path)
-    if warn := session.model_mismatch():
-        print(f"hitl replay: warning: {warn}", file=sys.stderr)
+    session = load_for_replay(path, salvage)
     plan = schedule(session, only)
     length = duration if duration is not None else plan.duration_s
     endpoint = busmod.free_endpoint()
@@ -281,6 +301,13 @@ def cmd_record(args: argparse.Namespace) -> int:
                 stop.set()
 
         rec.bus.subscribe_liveliness("robot", _robot)
+
+    # a write error (disk full) ends the recording at once, not at the end of --duration
+    def _watch_writer() -> None:
+        rec.finished.wait()
+        stop.set()
+
+    threading.Thread(target=_watch_writer, daemon=True).start()
     stop.wait(args.duration)
     if robot_gone.is_set():
         drain_until_quiet(rec, quiet_s=0.5, max_s=10.0)
@@ -288,8 +315,30 @@ def cmd_record(args: argparse.Namespace) -> int:
         stats = rec.stop()
     except RecordingError as exc:
         print(f"hitl record: {exc}", file=sys.stderr, flush=True)
+        print(json.dumps({"out": str(out), "failed": str(exc), **rec.stats.as_dict()}))
         return 1
     print(json.dumps({"out": str(out), **stats.as_dict()}), flush=True)
+    return 0
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    """``hitl record recover IN OUT``: a complete, indexed copy of a torn or damaged file."""
+    from hitl.record.recover import recover
+
+    try:
+        rep = recover(args.input, args.output)
+    except OSError as exc:
+        if isinstance(exc, FileNotFoundError):
+            raise
+        print(f"hitl: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    if not rep.was_complete:
+        print(
+            f"hitl record recover: {rep.messages} messages recovered into {rep.out}; lost "
+            f"{rep.lost}",
+            file=sys.stderr,
+        )
+    print(json.dumps(rep.as_dict()), flush=True)
     return 0
 
 
@@ -304,12 +353,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
     only = args.only.split(",") if args.only else None
     progress = False if args.no_progress else None
     if args.info:
-        s = load(path)
+        s = load(path, salvage=args.salvage)
+        if s.error:
+            print(f"hitl replay: salvage: {s.error}", file=sys.stderr)
         plan = schedule(s, only, args.timeline)
         info = {
             "file": str(path),
             "complete": s.complete,
+            "finished": s.finished,
+            "indexed": bool(s.report and s.report.indexed),
             "error": s.error,
+            "damage": [d.what for d in s.report.damage] if s.report else [],
             "messages": len(s.records),
             "chunks": len(s.chunks),
             "session": s.config,
@@ -325,11 +379,19 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.convert:
         from hitl.record.export import mcap_to_rrd
 
-        try:
-            out = mcap_to_rrd(path, args.convert)
-        except RuntimeError as exc:
-            print(f"hitl replay: {exc}", file=sys.stderr)
-            return 1
+        s = load(path, salvage=args.salvage)  # a damaged file: one line, exit 2
+        src = path
+        with tempfile.TemporaryDirectory(prefix="hitl-convert-") as tmp:
+            if s.error:  # --salvage: convert a recovered copy
+                from hitl.record.recover import recover
+
+                print(f"hitl replay: salvage: {s.error}", file=sys.stderr)
+                src = recover(path, Path(tmp) / path.name).out
+            try:
+                out = mcap_to_rrd(src, args.convert)
+            except RuntimeError as exc:
+                print(f"hitl replay: {exc}", file=sys.stderr)
+                return 1
         print(json.dumps({"converted": str(path), "rrd": str(out)}))
         return 0
     if only is not None:
@@ -354,15 +416,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
             duration=args.duration,
             progress=progress,
             lookahead=args.lookahead,
+            salvage=args.salvage,
         )
         print(json.dumps({k: v for k, v in res.items() if k != "robot_output"}), flush=True)
         if res["returncode"] != 0:
             print(res["robot_output"], file=sys.stderr)
             return 1
         return 0
-    session = load(path)
-    if warn := session.model_mismatch():
-        print(f"hitl replay: warning: {warn}", file=sys.stderr)
+    session = load_for_replay(path, args.salvage)
     plan = schedule(session, only, args.timeline)
     bus = busmod.Bus(busmod.config_from_args(args, role="replay"), robot=args.robot, node=args.node)
     rp = Replayer(
@@ -421,11 +482,27 @@ def register(subparsers: Any) -> None:
     r.add_argument(
         "--session-json", default=None, help="JSON object merged into the session metadata"
     )
-    r.add_argument("--chunk-seconds", type=float, default=1.0)
+    r.add_argument(
+        "--chunk-seconds",
+        type=float,
+        default=0.5,
+        help="s of data per chunk, and the most a killed recorder loses besides its queue "
+        "(default 0.5, at most 1)",
+    )
     r.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     r.add_argument("--min-free-mb", type=float, default=64.0)
     r.add_argument("--node", default="recorder")
     r.set_defaults(func=cmd_record)
+    actions = r.add_subparsers(dest="record_action", metavar="{recover}")
+    rc = actions.add_parser(
+        "recover",
+        help="write a complete, indexed copy of a torn or damaged recording",
+        description="Read IN.mcap as far as it is readable (a damaged chunk is skipped whole) "
+        "and write every readable message to OUT.mcap with a new index and summary.",
+    )
+    rc.add_argument("input", metavar="IN.mcap")
+    rc.add_argument("output", metavar="OUT.mcap")
+    rc.set_defaults(func=cmd_recover)
 
     p = subparsers.add_parser("replay", help="republish a session's operator streams")
     _common(p)
@@ -448,6 +525,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--node", default=DEFAULT_NODE, help="node id (acks, liveliness)")
     p.add_argument("--wait-robot", type=float, default=30.0)
     p.add_argument("--info", action="store_true", help="print the session's summary and exit")
+    p.add_argument(
+        "--salvage",
+        action="store_true",
+        help="use what is readable from a damaged file (it is refused otherwise) and say "
+        "how much was lost",
+    )
     p.add_argument(
         "--convert",
         metavar="OUT.rrd",

@@ -1,9 +1,14 @@
 """Reading sessions back: every message in file order, with the session's metadata.
 
-:func:`load` reads the file linearly (the order the recorder wrote it, which keeps each
-source's order), validates chunk CRCs, and stops cleanly at a truncated tail: a recording whose
-recorder was killed reads back up to its last complete chunk (``Session.complete`` is False
-then). Only the ``mcap`` package is needed to read; decoding uses :mod:`hitl.messages`.
+:func:`load` reads the file with :func:`hitl.record.mcap_scan.scan` — linearly, in the order
+the recorder wrote it (which keeps each source's order), every chunk checked against its CRC,
+every length checked against the file — and refuses a file that is not sound with
+:class:`DamagedRecording` (a ``ValueError`` whose message is one line: what is wrong, how much
+is readable, and what to do). ``salvage=True`` returns what can be read instead, with the
+damage and the loss in :attr:`Session.report`. A recording whose recorder was killed is sound
+(the recorder keeps the file complete after every chunk), only not *finished*
+(:attr:`Session.finished`: no ``hitl.stats``). Only the ``mcap`` package is needed to read;
+decoding uses :mod:`hitl.messages`.
 """
 
 from __future__ import annotations
@@ -14,11 +19,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mcap.exceptions import McapError
-from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import Channel, Message, Metadata, Schema
 
 from hitl.record import schema as sc
+from hitl.record.mcap_scan import ScanReport, scan
+
+
+class DamagedRecording(ValueError):
+    """A session file that cannot be used as it is (the message is one line and says why)."""
+
+
+def recover_hint(path: str | Path) -> str:
+    p = Path(path)
+    return f"`hitl record recover {p} {p.with_name(p.stem + '.recovered.mcap')}`"
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,11 +67,19 @@ class Session:
     channels: dict[int, Channel] = field(default_factory=dict)
     schemas: dict[int, Schema] = field(default_factory=dict)
     chunks: list[tuple[int, int, int]] = field(default_factory=list)
-    """(message_start_time, message_end_time, uncompressed_size) per complete chunk."""
+    """(message_start_time, message_end_time, uncompressed_size) per sound chunk."""
     complete: bool = False
-    """True when the file ended with its footer (the recorder finished it)."""
+    """Sound from start to footer (also a killed recording: the recorder keeps it so)."""
     error: str = ""
-    """Why reading stopped early (a truncated or damaged tail), empty if it did not."""
+    """What is wrong with the file (one line), empty if nothing is."""
+    report: ScanReport | None = None
+    """The scan's findings: damage, loss, index."""
+
+    @property
+    def finished(self) -> bool:
+        """The recorder closed the file (it wrote ``hitl.stats``): nothing at the end is
+        missing. False after a kill: up to the last chunk's span (<= 1 s) may be missing."""
+        return sc.META_STATS in self.metadata
 
     @property
     def config(self) -> dict[str, Any]:
@@ -114,29 +135,32 @@ class Session:
         return (self.records[-1].log_time - self.records[0].log_time) * 1e-9
 
 
-def load(path: str | Path, topics: Iterable[str] | None = None) -> Session:
-    """Read a session file (complete or truncated). ``topics``: keep only these keys."""
+def load(
+    path: str | Path, topics: Iterable[str] | None = None, *, salvage: bool = False
+) -> Session:
+    """Read a session file. ``topics``: keep only these keys. Raises FileNotFoundError for a
+    missing file and :class:`DamagedRecording` for one that is not sound — unless ``salvage``,
+    which keeps what can be read (``Session.error`` and ``Session.report`` say what was
+    lost). A file that is not MCAP at all raises even with ``salvage``."""
     path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"session file not found: {path}")
     keep = set(topics) if topics is not None else None
     s = Session(path=path)
-    with open(path, "rb") as f:
-        reader = StreamReader(f, emit_chunks=True, validate_crcs=True)
-        try:
-            for rec in reader.records:
-                if isinstance(rec, Chunk):
-                    inner = breakup_chunk(rec, validate_crc=True)
-                    s.chunks.append(
-                        (rec.message_start_time, rec.message_end_time, rec.uncompressed_size)
-                    )
-                    for r in inner:
-                        _take(s, r, keep)
-                elif isinstance(rec, Footer):
-                    s.complete = True
-                else:
-                    _take(s, rec, keep)
-        except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # noqa: BLE001
-            # a truncated or damaged tail: keep everything up to the last complete record
-            s.error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    rep = ScanReport(path=path)
+    for rec in scan(path, rep):
+        _take(s, rec, keep)
+    s.report = rep
+    s.chunks = list(rep.chunks)
+    s.complete = rep.complete
+    s.error = rep.problem()
+    if rep.fatal:
+        raise DamagedRecording(s.error)
+    if s.error and not salvage:
+        raise DamagedRecording(
+            f"{s.error} (repair it with {recover_hint(path)}, or replay what is readable "
+            "with --salvage)"
+        )
     return s
 
 

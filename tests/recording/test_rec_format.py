@@ -1,5 +1,6 @@
-"""The recording format: a byte copy of the bus in MCAP (ROS 2 profile), readable without hitl,
-by Rerun, and after a SIGKILL up to the last complete chunk; bad paths fail at start."""
+"""The recording format: a byte copy of the bus in MCAP (ROS 2 profile), readable without hitl
+and by Rerun; bad paths fail at start. (Crashes: test_rec_crash.py; bad input:
+test_rec_robust.py; bad files: test_rec_badfiles.py.)"""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import hashlib
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import threading
@@ -20,7 +20,6 @@ from mcap.reader import make_reader
 
 from hitl import messages as m
 from hitl.bus import Bus, BusConfig
-from hitl.clock import RateLoop, WallClock
 from hitl.record import reader, schema
 from hitl.record.recorder import Recorder, RecorderConfig, RecordingError, SessionWriter
 
@@ -204,46 +203,6 @@ def test_rerun_converts_a_recording_with_the_fields_decoded(tmp_path):
     assert "mode: manipulation, reason: gesture" in text  # a hitl_msgs type, field by field
     assert "stiffness: [1234.5, 0.0, 0.0" in text
     assert "/hitl/moca/state/joints/position" in text  # sensor_msgs/JointState as scalars
-
-
-def test_sigkill_leaves_the_file_readable_up_to_its_last_complete_chunk(endpoint, tmp_path):
-    path = tmp_path / "killed.mcap"
-    src = Bus(BusConfig.robot_default(endpoint), node="operator")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hitl.record.cli", "record", "--connect", endpoint,
-         "--out", str(path)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT,
-    )  # fmt: skip
-    sent_at: list[float] = []
-    try:
-        assert proc.stdout.readline().startswith("hitl record: recording")
-        pub = src.publisher("cmd", "pose", block=True)
-        _wait_matching(pub)
-        clock = WallClock()
-        loop = RateLoop(1000.0, clock)
-        quat = np.array([0.0, 0.0, 0.0, 1.0])
-        while clock.now() < 2.5:  # 2.5 s at 1 kHz, then kill mid-run
-            t = loop.wait()
-            pub.put(m.pose_stamped(t, "world", np.array([0.5, 0.0, 0.8]), quat))
-            sent_at.append(clock.now())
-        kill_at = clock.now()
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        src.close()
-    s = reader.load(path)
-    assert not s.complete  # no footer: the recorder never finished the file
-    seqs = [r.sequence for r in s.select("cmd", ["pose"])]
-    assert seqs == list(range(1, len(seqs) + 1))  # a prefix of what was sent, none missing
-    # every message older than one chunk span (1 s) at the kill is on disk
-    old = sum(1 for t in sent_at if t < kill_at - 1.0)
-    assert old > 1000 and len(seqs) >= old, (len(seqs), old, len(sent_at))
-    assert len(seqs) <= len(sent_at)
-    for start, end, _ in s.chunks:  # each chunk spans at most 1 s of data
-        assert end - start < 1_000_000_000
-    assert s.metadata["hitl.session"]["robot"] == "moca"  # metadata precedes the data
 
 
 def test_an_unwritable_path_or_a_full_disk_fails_at_start(tmp_path):
