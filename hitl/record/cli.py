@@ -313,8 +313,7 @@ def cmd_record(args: argparse.Namespace) -> int:
         drain_until_quiet(rec, quiet_s=0.5, max_s=10.0)
     try:
         stats = rec.stop()
-    except RecordingError as exc:
-        print(f"hitl record: {exc}", file=sys.stderr, flush=True)
+    except RecordingError as exc:  # the writer said why on stderr when it happened
         print(json.dumps({"out": str(out), "failed": str(exc), **rec.stats.as_dict()}))
         return 1
     print(json.dumps({"out": str(out), **stats.as_dict()}), flush=True)

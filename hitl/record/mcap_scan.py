@@ -157,7 +157,9 @@ class ScanReport:
             exp = self.expected_messages
             parts.append(f"{n} of {exp} messages" if exp is not None else f"{n} messages")
         else:
-            parts.append("an unknown number of messages")
+            cut = next((d.offset for d in self.damage if d.what.startswith("cut off")), None)
+            where = f" from byte {cut} on" if cut is not None else ""
+            parts.append(f"an unknown number of messages{where}")
         if spans:
             parts.append(f"{secs:.2f} s of receive time in damaged chunks")
         if lost_bytes:

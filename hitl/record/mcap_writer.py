@@ -297,6 +297,11 @@ class CrashSafeWriter:
 
     # ------------------------------------------------------------ writing
     @property
+    def data_end(self) -> int:
+        """Where the data section ends in the file (the next write starts here)."""
+        return self._end
+
+    @property
     def chunk_bytes(self) -> int:
         """Uncompressed bytes in the open chunk."""
         return len(self._chunk)

@@ -496,10 +496,24 @@ class Recorder:
             self._reached.set()
 
     def start(self) -> Recorder:
+        self.start_writer()
+        self.subscribe()
+        return self
+
+    def start_writer(self) -> None:
+        """Start the writer thread (:meth:`start` does this and :meth:`subscribe`)."""
         self._thread = threading.Thread(target=self._run, name="hitl-recorder", daemon=True)
         self._thread.start()
+
+    def subscribe(self) -> None:
+        """Declare the bus subscriber that queues every sample for the writer."""
         self._sub = self.bus.subscribe_callback(self.key_expr, self._on_sample)
-        return self
+
+    @property
+    def seen(self) -> int:
+        """Samples the subscriber was handed: queued for writing plus those lost on intake."""
+        with self._lock:
+            return self.received + sum(self._lost.values())
 
     def _run(self) -> None:
         try:

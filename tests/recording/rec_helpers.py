@@ -18,6 +18,16 @@ ROOT = Path(__file__).resolve().parents[2]
 RERUN = str(Path(sys.executable).parent / "rerun")
 
 
+def wait_until(cond: Any, timeout: float, what: str) -> None:
+    """Wait for ``cond()`` to hold (re-checked every 20 ms), failing loudly after ``timeout``."""
+    deadline = time.monotonic() + timeout
+    tick = threading.Event()
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        tick.wait(0.02)
+
+
 def wait_matching(pub: Any, timeout: float = 30.0) -> None:
     """Wait until a hitl.bus.Publisher's key has a subscriber (zenoh matching status)."""
     ev = threading.Event()
@@ -31,9 +41,9 @@ def wait_matching(pub: Any, timeout: float = 30.0) -> None:
 class RecorderProc:
     """``python -m hitl.record.cli record ...`` with stdout and stderr read by threads."""
 
-    def __init__(self, *args: str, preexec_fn: Any = None) -> None:
+    def __init__(self, *args: str, preexec_fn: Any = None, argv: list[str] | None = None) -> None:
         self.p = subprocess.Popen(
-            [sys.executable, "-m", "hitl.record.cli", "record", *args],
+            argv or [sys.executable, "-m", "hitl.record.cli", "record", *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
