@@ -10,11 +10,16 @@
    robot alone (RobotCore, no bus) and the robot in lockstep with a bare clock acker (no
    inputs), which splits the time per 10 ms period into physics + control, state publication +
    clock/ack round trip, and command intake.
-3. Replay timing at 1x: a real-time replay of the demo session (15 s) against a real-time
+3. Crash-safety cost (in process, no bus): the recorder's file writer keeps the file a complete,
+   indexed MCAP after every chunk by rewriting its tail (summary + footer) with each chunk. An
+   hour of chunks (7200 at 0.5 s, 20 channels each) is written with one message per channel
+   per chunk; per write: time (ms) and tail size at the start and after the hour; and the
+   writer's message rate with 1 kHz-like traffic (JointState, 20 channels).
+4. Replay timing at 1x: a real-time replay of the demo session (15 s) against a real-time
    robot, recorded by a separate ``hitl record``; p99 of |replayed - recorded| interval between
    consecutive inputs of one stream (receive times at the recorder vs the schedule).
 
-    python benchmarks/bench_recording.py [--json] [--quick]
+    python benchmarks/bench_recording.py [--json] [--quick] [--parts throughput,cpu,writer,...]
 """
 
 from __future__ import annotations
@@ -179,6 +184,51 @@ def cpu_per_stream(seconds: float) -> dict[str, Any]:
     }
 
 
+# ------------------------------------------------------------- writer cost
+def writer_cost(chunks: int, channels: int = 20) -> dict[str, Any]:
+    from hitl import messages as m
+    from hitl.record.recorder import RecorderConfig, SessionWriter
+
+    tmp = Path(tempfile.mkdtemp(prefix="hitl-bench-wr-"))
+    names = [f"joint_{i}" for i in range(10)]
+    q = np.linspace(0.0, 1.0, 10)
+    payload = m.encode(m.joint_state(1.0, names, q, q, q))
+    keys_ = ["hitl/moca/state/joints"] * channels  # a channel per (key, source)
+    att = [m.encode_attachment(1, f"src{i}") for i in range(channels)]
+    w = SessionWriter(tmp / "hour.mcap", {}, RecorderConfig(min_free_bytes=0))
+    t_ns = 1_700_000_000 * 10**9
+    flush_ms: list[float] = []
+    for _ in range(chunks):
+        for i in range(channels):
+            w.write(keys_[i], payload, att[i], t_ns)
+            t_ns += 1000
+        t0 = time.perf_counter()
+        w.flush_chunk()
+        flush_ms.append((time.perf_counter() - t0) * 1e3)
+        t_ns += 500_000_000
+    tail_end = (tmp / "hour.mcap").stat().st_size - w._writer.data_end
+    w.close()
+    first = float(np.median(flush_ms[:100]))
+    last = float(np.median(flush_ms[-100:]))
+    # message rate of the writer (no bus): 1 s chunks of 20 channels at 1 kHz each
+    w = SessionWriter(tmp / "rate.mcap", {}, RecorderConfig(min_free_bytes=0))
+    n = 200_000
+    t0 = time.perf_counter()
+    for k in range(n):
+        w.write(keys_[k % channels], payload, att[k % channels], t_ns + k * 50_000)
+    w.close()
+    rate = n / (time.perf_counter() - t0)
+    return {
+        "chunks": chunks,
+        "channels": channels,
+        "write_ms_first_100_median": round(first, 3),
+        "write_ms_last_100_median": round(last, 3),
+        "tail_bytes_at_end": tail_end,
+        "tail_bytes_per_chunk": round(tail_end / chunks, 1),
+        "writer_msg_per_s": round(rate),
+    }
+
+
 # ----------------------------------------------------------- lockstep speed
 def _acker_speed(seconds: float) -> float:
     """Robot in lockstep against a bare clock acker (acks from the clock callback)."""
@@ -337,22 +387,48 @@ def main() -> None:
     ap.add_argument("--out")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--quick", action="store_true", help="shorter runs (20 s session)")
+    ap.add_argument(
+        "--parts",
+        default="throughput,cpu,writer,lockstep,timing",
+        help="comma-separated: throughput,cpu,writer,lockstep,timing",
+    )
     a = ap.parse_args()
     if a.role == "publisher":
         role_publisher(a.endpoint, a.rate, a.seconds, a.out)
         return
     rates = [1000.0, 5000.0, 10000.0, 20000.0, 40000.0, 80000.0]
-    res = {
-        "throughput": throughput(rates, 3.0 if a.quick else 5.0),
-        "cpu": cpu_per_stream(5.0 if a.quick else 10.0),
-        "lockstep": lockstep_speed(20.0 if a.quick else 60.0),
-        "timing_1x": timing_error(10.0 if a.quick else 15.0),
+    parts = set(a.parts.split(","))
+    runs = {
+        "throughput": lambda: throughput(rates, 3.0 if a.quick else 5.0),
+        "cpu": lambda: cpu_per_stream(5.0 if a.quick else 10.0),
+        "writer": lambda: writer_cost(720 if a.quick else 7200),
+        "lockstep": lambda: lockstep_speed(20.0 if a.quick else 60.0),
+        "timing": lambda: timing_error(10.0 if a.quick else 15.0),
     }
+    res = {name: run() for name, run in runs.items() if name in parts}
     if a.json:
         print(json.dumps(res, indent=2))
         return
-    th, cpu, ls, tm = res["throughput"], res["cpu"], res["lockstep"], res["timing_1x"]
     print("recording benchmark")
+    if "throughput" in res:
+        _print_throughput(res["throughput"])
+    if "cpu" in res:
+        print(f"  recorder CPU per 1 kHz stream: {res['cpu']['cpu_per_1khz_stream_percent']} %")
+    if "writer" in res:
+        wr = res["writer"]
+        print(
+            f"  crash-safe writer: {wr['chunks']} chunks x {wr['channels']} channels, write "
+            f"{wr['write_ms_first_100_median']} ms at the start, "
+            f"{wr['write_ms_last_100_median']} ms at the end, tail {wr['tail_bytes_at_end']} B "
+            f"({wr['tail_bytes_per_chunk']} B/chunk); {wr['writer_msg_per_s']} msg/s in process"
+        )
+    if "lockstep" in res:
+        _print_lockstep(res["lockstep"])
+    if "timing" in res:
+        _print_timing(res["timing"])
+
+
+def _print_throughput(th: dict[str, Any]) -> None:
     for r in th["rows"]:
         print(
             f"  {r['target_msg_s']:>7.0f} msg/s: published {r['published_msg_s']}/s, recorded "
@@ -360,13 +436,18 @@ def main() -> None:
             f"{r['publish_span_s']:.2f} s -> {'ok' if r['sustained'] else 'NOT sustained'}"
         )
     print(f"  max sustained, no drops: {th['max_sustained_msg_s']} msg/s")
-    print(f"  recorder CPU per 1 kHz stream: {cpu['cpu_per_1khz_stream_percent']} % of a core")
+
+
+def _print_lockstep(ls: dict[str, Any]) -> None:
     print(
         f"  lockstep replay of a {ls['session_s']:.0f} s session: {ls['replay_lockstep_speed_x']}x "
         f"real time (target >= 20x); robot + bare acker {ls['robot_with_bare_acker_speed_x']}x; "
         f"robot core alone {ls['robot_core_alone_speed_x']}x"
     )
     print(f"  per 10 ms period: {ls['per_10ms_period']}")
+
+
+def _print_timing(tm: dict[str, Any]) -> None:
     print(
         f"  replay timing at 1x: p99 |replayed - recorded interval| = {tm['all_p99_ms']} ms "
         f"(pose {tm['pose']['p99_ms']}, stiffness {tm['stiffness']['p99_ms']}, base_wrench "

@@ -49,7 +49,6 @@ from mcap.records import (
     Channel,
     Chunk,
     ChunkIndex,
-    DataEnd,
     Footer,
     Header,
     McapRecord,
@@ -72,6 +71,7 @@ _MSG_FIXED = _MSG.size - 9  # the message record's fixed part after opcode + len
 _IDX_ENTRY = struct.Struct("<QQ")  # message index entry: log time, offset in the chunk
 _IDX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, byte length of the entries
 _FOOTER_PREFIX = struct.Struct("<BQQQ")
+_DATA_END = b"\x0f" + struct.pack("<QI", 4, 0)  # DataEnd record, data section CRC 0 (not kept)
 
 COMPRESSIONS = ("zstd", "lz4", "none")
 
@@ -149,7 +149,6 @@ class CrashSafeWriter:
         self.closed = False
         self._end = 0  # where the next data record goes (the start of the tail)
         self._size = 0  # the file's size after the last write
-        self._tail = b""
         self._pending = bytearray()  # data records (schemas, channels, metadata) not written
         self._pending_meta: list[tuple[int, int, str]] = []  # (offset in pending, length, name)
         self._pending_att: list[tuple[int, Attachment]] = []
@@ -355,48 +354,46 @@ class CrashSafeWriter:
         )
         return bytes(out), index, dict(self._chunk_counts)
 
-    def _summary_tail(
-        self,
-        data_end: int,
-        stats: Statistics,
-        chunk_indexes: bytes,
-        metadata_indexes: bytes,
-        attachment_indexes: bytes,
-    ) -> bytes:
-        """DataEnd + summary + summary offsets + Footer + magic, for a data section ending at
-        ``data_end``."""
-        data_end_rec = _rec(DataEnd(0))
-        start = data_end + len(data_end_rec)
-        groups = [
-            (Opcode.SCHEMA, bytes(self._schemas)),
-            (Opcode.CHANNEL, bytes(self._channels)),
-            (Opcode.STATISTICS, _rec(stats)),
-            (Opcode.CHUNK_INDEX, chunk_indexes),
-            (Opcode.ATTACHMENT_INDEX, attachment_indexes),
-            (Opcode.METADATA_INDEX, metadata_indexes),
+    def _tail(
+        self, data_end: int, stats: Statistics, new_chunk_index: bytes, meta: bytes, atts: bytes
+    ) -> list[bytes | bytearray]:
+        """DataEnd + summary + summary offsets + Footer + magic for a data section ending at
+        ``data_end``, as buffers to write in order (the summary's groups are the writer's own
+        buffers: nothing is copied). ``new_chunk_index``: a ChunkIndex record not yet in the
+        committed summary."""
+        start = data_end + len(_DATA_END)
+        groups: list[tuple[int, list[bytes | bytearray]]] = [
+            (Opcode.SCHEMA, [self._schemas]),
+            (Opcode.CHANNEL, [self._channels]),
+            (Opcode.STATISTICS, [_rec(stats)]),
+            (Opcode.CHUNK_INDEX, [self._chunk_indexes, new_chunk_index]),
+            (Opcode.ATTACHMENT_INDEX, [atts]),
+            (Opcode.METADATA_INDEX, [meta]),
         ]
-        summary = bytearray()
+        pieces: list[bytes | bytearray] = [_DATA_END]
         offsets = bytearray()
-        for opcode, body in groups:
-            if not body:
+        crc = 0
+        pos = start
+        for opcode, bufs in groups:
+            n = sum(len(b) for b in bufs)
+            if n == 0:
                 continue
-            offsets += _rec(
-                SummaryOffset(
-                    group_opcode=opcode, group_start=start + len(summary), group_length=len(body)
-                )
-            )
-            summary += body
-        offset_start = start + len(summary)
-        summary += offsets
-        crc = zlib.crc32(summary)
-        crc = zlib.crc32(_FOOTER_PREFIX.pack(Opcode.FOOTER, 20, start, offset_start), crc)
-        footer = _rec(
-            Footer(summary_start=start, summary_offset_start=offset_start, summary_crc=crc)
-        )
-        return data_end_rec + bytes(summary) + footer + MAGIC
+            offsets += _rec(SummaryOffset(group_opcode=opcode, group_start=pos, group_length=n))
+            for buf in bufs:
+                if buf:
+                    pieces.append(buf)
+                    crc = zlib.crc32(buf, crc)
+            pos += n
+        offsets_start = pos
+        pieces.append(bytes(offsets))
+        crc = zlib.crc32(offsets, crc)
+        crc = zlib.crc32(_FOOTER_PREFIX.pack(Opcode.FOOTER, 20, start, offsets_start), crc)
+        footer = Footer(summary_start=start, summary_offset_start=offsets_start, summary_crc=crc)
+        pieces.append(_rec(footer) + MAGIC)
+        return pieces
 
     def _write(self, head: bytes) -> None:
-        """One pwrite at the end of the data section: ``head`` (magic + header at start),
+        """One pwritev at the end of the data section: ``head`` (magic + header at start),
         pending records, the open chunk and its indexes, and the new tail. On an OSError the
         previous tail is put back; the writer's state is only committed once the write is
         complete."""
@@ -404,8 +401,7 @@ class CrashSafeWriter:
         pending = bytes(self._pending)
         chunk_at = at + len(head) + len(pending)
         chunk, chunk_index, counts = self._chunk_records(chunk_at)
-        data = head + pending + chunk
-        data_end = at + len(data)
+        data_end = chunk_at + len(chunk)
         # the summary as it will be after this write
         st = self._stats
         stats = Statistics(
@@ -428,7 +424,6 @@ class CrashSafeWriter:
             else:
                 stats.message_start_time = min(st.message_start_time, self._chunk_start)
                 stats.message_end_time = max(st.message_end_time, self._chunk_end)
-        chunk_indexes = bytes(self._chunk_indexes) + (chunk_index or b"")
         base = at + len(head)
         meta = bytes(self._metadata_indexes) + b"".join(
             _rec(MetadataIndex(offset=base + off, length=n, name=name))
@@ -448,10 +443,10 @@ class CrashSafeWriter:
             )
             for off, a in self._pending_att
         )
-        tail = self._summary_tail(data_end, stats, chunk_indexes, meta, atts)
+        tail = self._tail(data_end, stats, chunk_index or b"", meta, atts)
+        new_size = data_end + sum(len(b) for b in tail)
         try:
-            self._pwrite_all(data + tail, at)
-            new_size = data_end + len(tail)
+            self._pwrite_all([head, pending, chunk, *tail], at)
             if new_size < self._size:
                 os.ftruncate(self._fd, new_size)
             if self.fsync:
@@ -462,9 +457,9 @@ class CrashSafeWriter:
         # committed
         self._end = data_end
         self._size = new_size
-        self._tail = tail
         self._stats = stats
-        self._chunk_indexes = bytearray(chunk_indexes)
+        if chunk_index is not None:
+            self._chunk_indexes += chunk_index
         self._metadata_indexes = bytearray(meta)
         self._attachment_indexes = bytearray(atts)
         self._pending.clear()
@@ -476,22 +471,38 @@ class CrashSafeWriter:
         self._chunk_counts.clear()
         self._chunk_messages = 0
 
-    def _pwrite_all(self, buf: bytes, at: int) -> None:
-        view = memoryview(buf)
-        while view:
-            n = os.pwrite(self._fd, view, at)
-            if n <= 0:  # pragma: no cover - a regular file returns > 0 or raises
-                raise OSError("short write")
-            view = view[n:]
-            at += n
+    def _pwrite_all(self, bufs: list[bytes | bytearray], at: int) -> None:
+        """Write ``bufs`` back to back at ``at``: one pwritev (the usual case), continued with
+        pwrite if the kernel wrote less."""
+        bufs = [b for b in bufs if b]
+        total = sum(len(b) for b in bufs)
+        n = os.pwritev(self._fd, bufs, at)
+        if n == total:
+            return
+        rest = memoryview(b"".join(bufs))[n:]
+        at += n
+        while rest:
+            k = os.pwrite(self._fd, rest, at)
+            if k <= 0:  # pragma: no cover - a regular file returns > 0 or raises
+                raise OSError(errno.EIO, "short write")
+            rest = rest[k:]
+            at += k
 
     def _restore(self) -> None:
-        """After a failed write: the previous tail back at the end of the data section and the
-        file cut after it (best effort: the disk may refuse this too)."""
+        """After a failed write: the previous tail (rebuilt from the committed state) back at
+        the end of the data section and the file cut after it (best effort: the disk may
+        refuse this too)."""
         try:
-            if self._tail:
-                self._pwrite_all(self._tail, self._end)
-                os.ftruncate(self._fd, self._end + len(self._tail))
+            if self._size:
+                tail = self._tail(
+                    self._end,
+                    self._stats,
+                    b"",
+                    bytes(self._metadata_indexes),
+                    bytes(self._attachment_indexes),
+                )
+                self._pwrite_all(tail, self._end)
+                os.ftruncate(self._fd, self._size)
             else:
                 os.ftruncate(self._fd, 0)
         except OSError:

@@ -543,9 +543,12 @@ class Recorder:
             with self._lock:
                 self._queued_bytes -= len(payload) + len(key) + (len(att) if att else 0)
             f.write(key, payload, att, self._clock.to_epoch(t))
-            now = self._clock.to_epoch(time.perf_counter_ns())
-            if f.chunk_age_ns(now) >= chunk_ns:
-                f.flush_chunk()
+            # by age only when caught up: behind a backlog, the chunk's span (receive time)
+            # closes it, and writing a chunk per message would only fall further behind
+            if self._q.empty():
+                now = self._clock.to_epoch(time.perf_counter_ns())
+                if f.chunk_age_ns(now) >= chunk_ns:
+                    f.flush_chunk()
 
     def _fail(self, exc: BaseException) -> None:
         with self._lock:

@@ -38,6 +38,18 @@ def wait_matching(pub: Any, timeout: float = 30.0) -> None:
         listener.undeclare()
 
 
+def wait_unmatched(pub: Any, timeout: float = 60.0) -> None:
+    """Wait until a hitl.bus.Publisher's key has no subscriber left (a killed peer's
+    subscription lingers until the router notices the closed connection)."""
+    gone = threading.Event()
+    listener = pub._pub.declare_matching_listener(lambda s: gone.set() if not s.matching else None)
+    try:
+        if pub._pub.matching_status.matching:
+            assert gone.wait(timeout), f"a subscriber still matched after {timeout} s"
+    finally:
+        listener.undeclare()
+
+
 class RecorderProc:
     """``python -m hitl.record.cli record ...`` with stdout and stderr read by threads."""
 
@@ -108,20 +120,21 @@ from mcap_ros2.decoder import DecoderFactory
 def streaming(path):
     # the plain streaming reader, decoding every message with mcap-ros2-support; it reports
     # how it ended (a torn file ends with an error after its readable messages)
-    seqs, stamps, n, error = {}, {}, 0, ""
+    seqs, stamps, logs, n, error = {}, {}, {}, 0, ""
     with open(path, "rb") as f:
         r = NonSeekingReader(f, decoder_factories=[DecoderFactory()])
         try:
             for schema, channel, message, ros in r.iter_decoded_messages(log_time_order=False):
                 key = channel.topic + "|" + channel.metadata.get("source", "")
                 seqs.setdefault(key, []).append(message.sequence)
+                logs.setdefault(key, []).append(message.log_time)
                 if hasattr(ros, "header"):
                     st = ros.header.stamp
                     stamps.setdefault(key, []).append(st.sec * 1_000_000_000 + st.nanosec)
                 n += 1
         except Exception as exc:  # reported to the test, which asserts on it
             error = f"{type(exc).__name__}: {exc}"
-    return {"n": n, "seqs": seqs, "stamps": stamps, "error": error}
+    return {"n": n, "seqs": seqs, "stamps": stamps, "logs": logs, "error": error}
 
 
 def indexed(path):
@@ -143,7 +156,8 @@ print(json.dumps(out))
 
 def read_without_hitl(paths: list[Path], tmp: Path, timeout: float = 600.0) -> dict[str, Any]:
     """Read MCAP files in a process that cannot import hitl; per path (str): {"streaming":
-    {n, seqs: {topic|source: [seq...]}, stamps, error}, "indexed": {n, stats, error}}."""
+    {n, seqs: {topic|source: [seq...]}, stamps, logs (log times), error}, "indexed": {n, stats,
+    error}}."""
     script = tmp / "standalone_reader.py"
     script.write_text(STANDALONE_READER)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}

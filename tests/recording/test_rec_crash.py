@@ -9,12 +9,19 @@ from __future__ import annotations
 
 import random
 import statistics
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from rec_helpers import RecorderProc, read_without_hitl, rerun_convert, wait_matching
+from rec_helpers import (
+    RecorderProc,
+    read_without_hitl,
+    rerun_convert,
+    wait_matching,
+    wait_unmatched,
+)
 
 from hitl import keys
 from hitl import messages as m
@@ -29,6 +36,11 @@ MAX_LOSS_S = 1.0
 """The issue's bound: a killed recorder loses at most the last second."""
 
 
+def _epoch_ns() -> int:
+    """The recorder's receive-time clock: the monotonic clock offset to the Unix epoch."""
+    return time.time_ns()
+
+
 def _one_trial(src: Bus, endpoint: str, path: Path, k: int, run_s: float) -> dict[str, Any]:
     rec = RecorderProc("--connect", endpoint, "--out", str(path))
     source = f"op{k}"
@@ -39,23 +51,25 @@ def _one_trial(src: Bus, endpoint: str, path: Path, k: int, run_s: float) -> dic
         wait_matching(pose)
         wait_matching(joints)
         clock = WallClock()
-        loop = RateLoop(1000.0, clock)
+        loop = RateLoop(100.0, clock)  # 10 poses per 10 ms tick: 1 kHz, 100 wake-ups a second
         quat = np.array([0.0, 0.0, 0.0, 1.0])
         names = [f"j{i}" for i in range(10)]
         q = np.zeros(10)
-        sent_at: list[float] = []
-        t0 = clock.now()
-        tick = 0
-        while clock.now() - t0 < run_s:
+        sent_at: list[int] = []  # epoch ns when each pose's put returned
+        t0 = _epoch_ns()
+        end = t0 + int(run_s * 1e9)
+        while _epoch_ns() < end:
             t = loop.wait()
-            pose.put(m.pose_stamped(t, "world", np.array([0.5, 0.0, 0.8]), quat))
-            sent_at.append(clock.now())
-            if tick % 10 == 0:
-                joints.put(m.joint_state(t, names, q, q, q))
-            tick += 1
-        t_kill = clock.now()
+            for i in range(10):
+                pose.put(m.pose_stamped(t + i * 1e-3, "world", np.array([0.5, 0.0, 0.8]), quat))
+                sent_at.append(_epoch_ns())
+            joints.put(m.joint_state(t, names, q, q, q))
+        t_kill = _epoch_ns()
         rec.p.kill()  # SIGKILL
         rc = rec.wait(timeout=60)
+        # the next trial's recorder must be the only subscriber when its matching is awaited
+        wait_unmatched(pose)
+        wait_unmatched(joints)
     finally:
         rec.kill()
         pose.undeclare()
@@ -70,7 +84,9 @@ def _trials(endpoint: str, tmp: Path, n: int, seed: int) -> list[dict[str, Any]]
     trials = []
     try:
         for k in range(n):
-            run_s = rng.uniform(0.05, 3.0)  # the kill moment, s after the first message
+            # the kill moment, s after the first message: 0.05-3 s, 39 % of them before the
+            # first chunk's 0.5 s
+            run_s = 0.05 + 2.95 * rng.random() ** 2
             trials.append(_one_trial(src, endpoint, tmp / f"killed{k}.mcap", k, run_s))
     finally:
         src.close()
@@ -85,10 +101,15 @@ def _trials(endpoint: str, tmp: Path, n: int, seed: int) -> list[dict[str, Any]]
         stream = got["streaming"]
         seqs = stream["seqs"].get(f"{POSE}|{t['source']}", [])
         # what is on file is a prefix of what was sent, none missing
-        assert seqs == list(range(1, len(seqs) + 1)), path
+        holes = [(a, b) for a, b in zip([0, *seqs], seqs, strict=False) if b != a + 1]
+        assert not holes, (path.name, holes[:3])
         assert len(seqs) <= len(t["sent_at"])
         last_sent = t["sent_at"][len(seqs) - 1] if seqs else t["t0"]
-        t["loss_s"] = t["t_kill"] - last_sent
+        t["loss_s"] = (t["t_kill"] - last_sent) * 1e-9
+        logs = stream["logs"].get(f"{POSE}|{t['source']}", [])
+        # of the loss: the last recorded pose's time from its put to the recorder's receive
+        # (the transport and the recorder's intake), and from its receive to the kill
+        t["recv_lag_s"] = (logs[-1] - last_sent) * 1e-9 if seqs else 0.0
         t["on_file"] = len(seqs)
         t["sent"] = len(t["sent_at"])
         if not t["torn"]:
@@ -114,10 +135,13 @@ def _trials(endpoint: str, tmp: Path, n: int, seed: int) -> list[dict[str, Any]]
 
 def _report(trials: list[dict[str, Any]]) -> None:
     loss = [t["loss_s"] for t in trials]
+    lag = [t["recv_lag_s"] for t in trials]
     print(
-        f"\n{len(trials)} SIGKILLs at {min(t['t_kill'] - t['t0'] for t in trials):.2f}-"
-        f"{max(t['t_kill'] - t['t0'] for t in trials):.2f} s: loss per kill median "
-        f"{statistics.median(loss):.3f} s, max {max(loss):.3f} s; "
+        f"\n{len(trials)} SIGKILLs at {min(t['t_kill'] - t['t0'] for t in trials) * 1e-9:.2f}-"
+        f"{max(t['t_kill'] - t['t0'] for t in trials) * 1e-9:.2f} s: loss per kill median "
+        f"{statistics.median(loss):.3f} s, max {max(loss):.3f} s (of it, the last recorded "
+        f"message's put-to-receive lag: median {statistics.median(lag) * 1e3:.1f} ms, max "
+        f"{max(lag) * 1e3:.1f} ms); "
         f"{sum(t['on_file'] for t in trials)}/{sum(t['sent'] for t in trials)} poses on file; "
         f"{sum(t['torn'] for t in trials)} files torn by a kill during a write"
     )
@@ -125,9 +149,9 @@ def _report(trials: list[dict[str, Any]]) -> None:
 
 def _check(trials: list[dict[str, Any]]) -> None:
     for t in trials:
-        assert t["loss_s"] <= MAX_LOSS_S, (t["path"], t["loss_s"])
+        assert t["loss_s"] <= MAX_LOSS_S, (t["path"].name, t["loss_s"], t["recv_lag_s"])
     # the trials covered kills before the first chunk was written and long after it
-    assert any(t["on_file"] == 0 for t in trials) or min(t["loss_s"] for t in trials) < 0.3
+    assert any(t["on_file"] == 0 for t in trials)
     assert max(t["on_file"] for t in trials) > 1500
 
 
