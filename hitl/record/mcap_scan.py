@@ -330,6 +330,9 @@ def _read_summary(f: Any, rep: ScanReport) -> None:
     ):
         rep.summary_problem = "its footer points outside the file"
         return
+    if footer_at - start > MAX_CHUNK_BYTES:
+        rep.summary_problem = f"its footer claims an index of {footer_at - start} bytes"
+        return
     summary = _read_at(f, start, footer_at - start)
     if crc != 0:
         calc = zlib.crc32(summary)

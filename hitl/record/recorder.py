@@ -214,6 +214,9 @@ class SessionWriter:
         except OSError as exc:
             self._writer.abandon()
             raise RecordingError(f"cannot write {self.path}: {exc.strerror or exc}") from exc
+        except FieldError as exc:  # e.g. a session note that is not valid UTF-8
+            self._writer.abandon()
+            raise RecordingError(f"cannot record to {self.path}: session metadata {exc}") from exc
 
     # ------------------------------------------------------------ channels
     def _channel(self, key: str, source: str) -> _Chan | None:
