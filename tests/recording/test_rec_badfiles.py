@@ -8,16 +8,17 @@ readable by the plain ``mcap`` reader."""
 from __future__ import annotations
 
 import json
-import os
 import struct
 import subprocess
 import sys
-import threading
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import zstandard
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from rec_helpers import ROOT, rerun_convert
@@ -29,7 +30,7 @@ from hitl.record.mcap_scan import ScanReport, scan
 from hitl.record.mcap_writer import CrashSafeWriter
 from hitl.record.reader import DamagedRecording
 from hitl.record.recorder import RecorderConfig, SessionWriter
-from hitl.record.recover import recover
+from hitl.record.recover import RecoverError, recover
 
 DEMO = ROOT / "recordings" / "demo" / "session.mcap"
 N_MSGS = 3000  # 3 s of stiffness at 1 kHz
@@ -48,6 +49,16 @@ def good(tmp_path_factory) -> Path:
         w.write("hitl/moca/cmd/stiffness", b, m.encode_attachment(i + 1, "op"), t0 + i * 10**6)
     w.close()
     return path
+
+
+_ORIGINALS: dict[Path, set[bytes]] = {}
+
+
+def _original_payloads(path: Path) -> set[bytes]:
+    if path not in _ORIGINALS:
+        with open(path, "rb") as f:
+            _ORIGINALS[path] = {msg.data for _, _, msg in make_reader(f).iter_messages()}
+    return _ORIGINALS[path]
 
 
 def _chunks(path: Path) -> list:
@@ -89,25 +100,30 @@ def _bad_files(good: Path, tmp: Path) -> dict[str, Path]:
     return out
 
 
+_PEAK_RSS = """
+import runpy, sys
+out, sys.argv = sys.argv[1], ["hitl", *sys.argv[2:]]
+try:
+    runpy.run_module("hitl.cli", run_name="__main__", alter_sys=True)
+finally:  # this process' own peak (VmHWM is reset at exec, unlike ru_maxrss)
+    with open("/proc/self/status") as f, open(out, "w") as o:
+        o.write(next(line.split()[1] for line in f if line.startswith("VmHWM")))
+"""
+
+
 def _hitl(*args: str, timeout: float = 120.0) -> tuple[int, str, str, float]:
-    """Run ``python -m hitl.cli ...``; (exit code, stdout, stderr, its peak RSS in MB). A
-    hang is killed after ``timeout`` s (exit -9: the test fails loudly)."""
-    p = subprocess.Popen(
-        [sys.executable, "-m", "hitl.cli", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd=ROOT,
-    )
-    killer = threading.Timer(timeout, p.kill)
-    killer.start()
-    try:
-        _, status, ru = os.wait4(p.pid, 0)  # the outputs are a few lines: no pipe fills up
-    finally:
-        killer.cancel()
-    p.returncode = os.waitstatus_to_exitcode(status)
-    assert p.stdout is not None and p.stderr is not None
-    return p.returncode, p.stdout.read(), p.stderr.read(), ru.ru_maxrss / 1024
+    """Run ``hitl ...`` in a fresh process; (exit code, stdout, stderr, its peak RSS in MB).
+    A hang fails loudly after ``timeout`` s."""
+    with tempfile.NamedTemporaryFile(suffix=".hwm") as hwm:
+        p = subprocess.run(
+            [sys.executable, "-c", _PEAK_RSS, hwm.name, *args],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            timeout=timeout,
+        )
+        peak_kb = float(Path(hwm.name).read_text() or "nan")
+    return p.returncode, p.stdout, p.stderr, peak_kb / 1024
 
 
 def test_each_bad_file_gives_one_line_and_exit_2(good, tmp_path):
@@ -244,3 +260,44 @@ def test_a_write_torn_by_a_kill_leaves_every_earlier_chunk_readable(tmp_path):
         assert fixed.messages == len(s.records) and reader.load(fixed.out).complete
         if got:
             assert got[:n_old] == list(range(1, n_old + 1)), c
+
+
+@settings(
+    max_examples=200,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(
+    edits=st.lists(
+        st.tuples(st.floats(0.0, 1.0), st.binary(min_size=1, max_size=16)), min_size=1, max_size=4
+    ),
+    cut=st.one_of(st.none(), st.floats(0.0, 1.0)),
+)
+def test_fuzzed_damage_gives_a_damage_report_never_an_exception(good, tmp_path, edits, cut):
+    """Random bytes written over random places of a sound file, and a random cut: the reader
+    reports, never raises; load refuses with DamagedRecording or returns; salvage and recover
+    keep only sound messages (each one byte-identical to one of the original file's)."""
+    data = bytearray(good.read_bytes())
+    for where, junk in edits:
+        at = int(where * (len(data) - len(junk)))
+        data[at : at + len(junk)] = junk
+    if cut is not None:
+        data = data[: int(cut * len(data))]
+    p = tmp_path / f"fuzz{len(data)}_{abs(hash(bytes(data))) % 10**9}.mcap"
+    p.write_bytes(bytes(data))
+    try:
+        s = reader.load(p)
+    except DamagedRecording as exc:
+        assert "\n" not in str(exc) and str(exc)
+        try:
+            s = reader.load(p, salvage=True)
+        except DamagedRecording:
+            return  # not MCAP any more, or the header is gone: nothing to salvage
+    originals = _original_payloads(good)
+    assert all(r.data in originals for r in s.records)
+    try:
+        res = recover(p, tmp_path / "fixed.mcap")
+    except RecoverError:
+        return
+    assert res.messages == len(s.records)
+    assert reader.load(res.out).complete
