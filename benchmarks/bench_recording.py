@@ -14,7 +14,7 @@
    indexed MCAP after every chunk by rewriting its tail (summary + footer) with each chunk. An
    hour of chunks (7200 at 0.5 s, 20 channels each) is written with one message per channel
    per chunk; per write: time (ms) and tail size at the start and after the hour; and the
-   writer's message rate with 1 kHz-like traffic (JointState, 20 channels).
+   writer's message rate (per wall and per CPU second) with JointState on 20 channels.
 4. Replay timing at 1x: a real-time replay of the demo session (15 s) against a real-time
    robot, recorded by a separate ``hitl record``; p99 of |replayed - recorded| interval between
    consecutive inputs of one stream (receive times at the recorder vs the schedule).
@@ -213,11 +213,12 @@ def writer_cost(chunks: int, channels: int = 20) -> dict[str, Any]:
     # message rate of the writer (no bus): 1 s chunks of 20 channels at 1 kHz each
     w = SessionWriter(tmp / "rate.mcap", {}, RecorderConfig(min_free_bytes=0))
     n = 200_000
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(n):
         w.write(keys_[k % channels], payload, att[k % channels], t_ns + k * 50_000)
     w.close()
     rate = n / (time.perf_counter() - t0)
+    cpu_rate = n / (time.process_time() - c0)  # per CPU second: robust on a busy machine
     return {
         "chunks": chunks,
         "channels": channels,
@@ -226,6 +227,7 @@ def writer_cost(chunks: int, channels: int = 20) -> dict[str, Any]:
         "tail_bytes_at_end": tail_end,
         "tail_bytes_per_chunk": round(tail_end / chunks, 1),
         "writer_msg_per_s": round(rate),
+        "writer_msg_per_cpu_s": round(cpu_rate),
     }
 
 
@@ -420,7 +422,8 @@ def main() -> None:
             f"  crash-safe writer: {wr['chunks']} chunks x {wr['channels']} channels, write "
             f"{wr['write_ms_first_100_median']} ms at the start, "
             f"{wr['write_ms_last_100_median']} ms at the end, tail {wr['tail_bytes_at_end']} B "
-            f"({wr['tail_bytes_per_chunk']} B/chunk); {wr['writer_msg_per_s']} msg/s in process"
+            f"({wr['tail_bytes_per_chunk']} B/chunk); {wr['writer_msg_per_s']} msg/s in process "
+            f"({wr['writer_msg_per_cpu_s']} per CPU second)"
         )
     if "lockstep" in res:
         _print_lockstep(res["lockstep"])

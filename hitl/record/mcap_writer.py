@@ -8,13 +8,13 @@ CLI) then fail on the whole file. :class:`CrashSafeWriter` keeps the file's *tai
 ``DataEnd`` record, the summary section, the summary offsets, the ``Footer`` and the closing
 magic — always current:
 
-* every write goes to the end of the data section as **one** ``pwrite`` of the new data
+* every write goes to the end of the data section as **one** ``pwritev`` of the new data
   records (schemas and channels first used by the chunk, the chunk record completed and
   compressed in memory, its message indexes) **followed by the new tail**; the new tail
   overwrites the old one. Between two writes the file is a valid MCAP file whose summary
-  indexes every chunk on disk, so a SIGKILL at any moment outside one ``pwrite`` loses only
+  indexes every chunk on disk, so a SIGKILL at any moment outside one ``pwritev`` loses only
   what was not yet written (at most the open chunk);
-* a kill *during* a ``pwrite`` (a torn write: the kernel copies page by page) can leave the new
+* a kill *during* a ``pwritev`` (a torn write: the kernel copies page by page) can leave the new
   bytes only partly there; the data section before them is untouched, so a linear reader
   (``mcap``'s ``StreamReader``/``NonSeekingReader``, :mod:`hitl.record.mcap_scan`,
   ``rerun mcap convert --recover``) still reads every earlier chunk, and
