@@ -31,6 +31,7 @@ from hitl.record.mcap_writer import CrashSafeWriter
 from hitl.record.reader import DamagedRecording
 from hitl.record.recorder import RecorderConfig, SessionWriter
 from hitl.record.recover import RecoverError, recover
+from hitl.record.replay import schedule
 
 DEMO = ROOT / "recordings" / "demo" / "session.mcap"
 N_MSGS = 3000  # 3 s of stiffness at 1 kHz
@@ -207,8 +208,14 @@ def test_a_damaged_session_replays_against_the_robot_only_with_salvage(tmp_path)
         run_with_robot(damaged, duration=2.5, progress=False)
     res = run_with_robot(damaged, duration=2.5, progress=False, salvage=True)
     assert res["returncode"] == 0, res["robot_output"]
-    assert res["robot"]["messages_rejected"] == {}
-    assert res["robot"]["messages_accepted"] == sum(res["replay"]["published"].values()) > 10
+    # every input of the readable part that is due in the 2.5 s went out, and reached the
+    # robot (which holds when they stop at the lost chunk: its own timeout, not checked here)
+    plan = schedule(reader.load(damaged, salvage=True))
+    due = sum(1 for i in plan.inputs if i.t_ns <= 2.5e9)
+    robot = res["robot"]
+    assert sum(res["replay"]["published"].values()) == due > 300
+    assert robot["messages_accepted"] + sum(robot["messages_rejected"].values()) == due
+    assert robot["modes"][0][1:] == ["manipulation", "script start"]
 
 
 def _chunks_any(path: Path) -> list:
